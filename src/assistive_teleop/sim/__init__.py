@@ -1,0 +1,33 @@
+"""Simulated tasks on robosuite: ``make_task(name, seed, robot=...)`` and the task registry."""
+
+from __future__ import annotations
+
+from assistive_teleop.errors import TaskError
+from assistive_teleop.sim.base import CONTROL_FREQ, Task
+
+__all__ = ["CONTROL_FREQ", "TASK_NAMES", "Task", "make_task", "task_class"]
+
+
+def _registry() -> dict[str, type[Task]]:
+    # Imported here so that `import assistive_teleop.sim` stays cheap (robosuite loads on first use).
+    from assistive_teleop.sim.stack import StackTask
+
+    return {cls.spec.name: cls for cls in (StackTask,)}
+
+
+TASK_NAMES: tuple[str, ...] = ("stack",)
+
+
+def task_class(name: str) -> type[Task]:
+    reg = _registry()
+    if name not in reg:
+        raise TaskError(f"unknown task {name!r}; known tasks: {', '.join(sorted(reg))}")
+    return reg[name]
+
+
+def make_task(name: str, seed: int, robot: str = "Panda") -> Task:
+    """Build task ``name`` with the scene of ``seed`` laid out, for ``robot``."""
+    cls = task_class(name)
+    if robot not in cls.robots_supported:
+        raise TaskError(f"task {name!r} supports robots {cls.robots_supported}, not {robot!r}")
+    return cls(seed=seed, robot=robot)

@@ -1,0 +1,258 @@
+"""The task interface every simulated task implements, on top of a robosuite environment.
+
+A ``Task`` owns one robosuite environment driven by absolute world-frame end-effector targets (OSC_POSE,
+``input_type="absolute"``, ``input_ref_frame="world"``) and speaks only in ``spec.py`` vectors:
+``reset() -> state``, ``step(action) -> state``, ``observe()``, ``success()``, sim-state get/set.
+Subclasses say how to build their environment, where their entities are and when they succeeded.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from assistive_teleop import geometry as geo
+from assistive_teleop import spec
+from assistive_teleop.errors import SimulationError, SpecError
+
+__all__ = ["CONTROL_FREQ", "Task", "absolute_pose_controller"]
+
+CONTROL_FREQ = 20  # Hz; one action per 0.05 s (DESIGN.md)
+
+FloatArray = NDArray[np.float64]
+
+
+def _quiet_robosuite() -> None:
+    # robosuite logs a warning per missing body part of every robot it builds; keep warnings that matter.
+    logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
+
+
+def absolute_pose_controller(robot: str) -> dict[str, Any]:
+    """robosuite's BASIC composite controller for ``robot`` with its arm on absolute world-frame pose targets."""
+    _quiet_robosuite()
+    from robosuite.controllers import load_composite_controller_config
+
+    cfg: dict[str, Any] = load_composite_controller_config(controller="BASIC", robot=robot)
+    arm = cfg["body_parts"]["right"]
+    arm["input_type"] = "absolute"
+    arm["input_ref_frame"] = "world"
+    return cfg
+
+
+class Task(ABC):
+    """One simulated task instance. ``make_task(name, seed)`` builds it; ``reset()`` lays the seed's scene."""
+
+    spec: ClassVar[spec.TaskSpec]
+    robots_supported: ClassVar[tuple[str, ...]] = ("Panda",)
+
+    def __init__(self, seed: int, robot: str = "Panda") -> None:
+        _quiet_robosuite()
+        self.robot = robot
+        self.seed = int(seed)
+        self.env = self._build_env(robot, self.seed)
+        self._robot = self.env.robots[0]
+        self._arm = self._robot.arms[0]
+        self._grip_site = self._robot.eef_site_id[self._arm]
+        self._finger_qpos_idx, self._finger_range = self._finger_joints()
+        self._last_target: FloatArray | None = None
+        self._reset_rng(self.seed)
+        self.env.reset()
+
+    # ---- what subclasses provide -------------------------------------------------------------------------
+
+    @abstractmethod
+    def _build_env(self, robot: str, seed: int) -> Any:
+        """Construct the robosuite environment (use ``self._env_kwargs(robot, seed)`` for the shared settings)."""
+
+    @abstractmethod
+    def entity_poses(self) -> FloatArray:
+        """World poses (k, 7) of the task's entities in ``spec.entities`` order."""
+
+    @abstractmethod
+    def success(self) -> bool:
+        """Whether the task is solved in the current simulator state."""
+
+    def _placement_samplers(self) -> list[Any]:
+        """The placement samplers whose random draws lay out a scene; they get the episode's generator."""
+        sampler = getattr(self.env, "placement_initializer", None)
+        out: list[Any] = []
+        stack = [sampler] if sampler is not None else []
+        while stack:
+            s = stack.pop()
+            out.append(s)
+            stack.extend(getattr(s, "samplers", {}).values())
+        return out
+
+    # ---- shared construction -------------------------------------------------------------------------------
+
+    def _env_kwargs(self, robot: str, seed: int) -> dict[str, Any]:
+        return dict(
+            robots=robot,
+            controller_configs=absolute_pose_controller(robot),
+            has_renderer=False,
+            has_offscreen_renderer=False,
+            use_camera_obs=False,
+            use_object_obs=True,
+            control_freq=CONTROL_FREQ,
+            horizon=self.spec.horizon,
+            ignore_done=True,
+            hard_reset=False,  # rebuilding the MJCF on every reset costs ~0.5 s and changes nothing we randomise
+            seed=seed,
+        )
+
+    def _reset_rng(self, seed: int) -> None:
+        # robosuite draws robot init noise and object placement from env.rng; the samplers keep their own
+        # reference, so both are replaced to make the scene a function of the seed alone.
+        rng = np.random.default_rng(seed)
+        self.env.rng = rng
+        for s in self._placement_samplers():
+            s.rng = rng
+        self.rng = np.random.default_rng([seed, 1])  # for task-side draws (e.g. an itch location)
+
+    def _finger_joints(self) -> tuple[NDArray[np.int64], tuple[float, float]]:
+        model = self.env.sim.model
+        gripper = self._robot.gripper[self._arm]
+        joints = [j for j in gripper.joints if model.joint_name2id(j) >= 0]
+        if len(joints) < 2:
+            raise SimulationError(f"gripper of {self.robot} has {len(joints)} finger joints; expected two")
+        ids = [model.joint_name2id(j) for j in joints[:2]]
+        qpos_idx = np.array([model.jnt_qposadr[i] for i in ids])
+        (lo0, hi0), (lo1, hi1) = model.jnt_range[ids[0]], model.jnt_range[ids[1]]
+        return qpos_idx, (float(lo0 - hi1), float(hi0 - lo1))  # (closed, open) finger separation
+
+    # ---- the interface --------------------------------------------------------------------------------------
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def horizon(self) -> int:
+        return self.spec.horizon
+
+    @property
+    def object_mask(self) -> NDArray[np.bool_]:
+        return self.spec.object_mask
+
+    @property
+    def sim(self) -> Any:
+        """robosuite's MjSim (``.model._model`` / ``.data._data`` are the raw MuJoCo structs)."""
+        return self.env.sim
+
+    def reset(self, seed: int | None = None) -> FloatArray:
+        """Lay out the scene of ``seed`` (default: this task's seed) and return the first state vector."""
+        if seed is not None:
+            self.seed = int(seed)
+        self._reset_rng(self.seed)
+        self.env.reset()
+        self._on_reset()
+        self._last_target = None
+        return self.observe()
+
+    def _on_reset(self) -> None:
+        """Hook for task-side randomisation after robosuite's reset."""
+
+    def ee_pose(self) -> FloatArray:
+        """World pose (7,) of the grip site, the frame the controller tracks."""
+        data = self.env.sim.data
+        pos = np.array(data.site_xpos[self._grip_site])
+        mat = np.array(data.site_xmat[self._grip_site]).reshape(3, 3)
+        return np.concatenate([pos, _mat_to_quat(mat)])
+
+    def gripper_state(self) -> float:
+        """0 fully open .. 1 fully closed, from the finger separation."""
+        q = self.env.sim.data.qpos[self._finger_qpos_idx]
+        closed, opened = self._finger_range
+        return float(np.clip((opened - (q[0] - q[1])) / (opened - closed), 0.0, 1.0))
+
+    def observe(self) -> FloatArray:
+        """The state vector (36,) of spec.py."""
+        ee = self.ee_pose()
+        ents = self.entity_poses()
+        rel = geo.relative_pose(ee[None, :], ents) if len(ents) else None
+        state = spec.pack_state(ee, self.gripper_state(), rel)
+        if not np.all(np.isfinite(state)):
+            raise SimulationError(
+                f"{self.name}: the simulator returned a non-finite state (seed {self.seed}); the episode cannot "
+                "go on. Reset the task; if it repeats, report the seed and the last actions."
+            )
+        return state
+
+    def hold_action(self) -> FloatArray:
+        """An action that keeps the arm where it is: target = current pose, gripper as last commanded."""
+        grip = 1.0 if self.gripper_state() > 0.5 else 0.0
+        if self._last_target is not None:
+            grip = float(self._last_target[7])
+        return spec.pack_action(self.ee_pose(), grip)
+
+    def step(self, action: NDArray[np.floating]) -> FloatArray:
+        """Execute one 20 Hz control step towards an absolute target (8,) and return the new state vector."""
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (spec.ACTION_DIM,):
+            raise SpecError(f"action must have shape ({spec.ACTION_DIM},), got {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise SpecError(f"action contains NaN or inf: {action.tolist()}; refusing to send it to the simulator")
+        self.env.step(self._to_robosuite(action))
+        self._last_target = action
+        return self.observe()
+
+    def _to_robosuite(self, action: FloatArray) -> FloatArray:
+        q = geo.quat_normalize(action[3:7])
+        grip = 1.0 if action[7] >= 0.5 else -1.0
+        return np.concatenate([action[:3], geo.quat_to_rotvec(q), [grip]])
+
+    def get_sim_state(self) -> FloatArray:
+        """The simulator's flattened state (time, qpos, qvel), as robosuite and robomimic store it."""
+        return np.array(self.env.sim.get_state().flatten())
+
+    def set_sim_state(self, state: NDArray[np.floating]) -> FloatArray:
+        """Restore a flattened simulator state and return the state vector there."""
+        self.env.sim.set_state_from_flattened(np.asarray(state, dtype=np.float64))
+        self.env.sim.forward()
+        self._last_target = None
+        return self.observe()
+
+    def model_xml(self) -> str:
+        """The MJCF of the current scene (robomimic's per-demo ``model_file``)."""
+        return str(self.env.sim.model.get_xml())
+
+    def env_args(self) -> dict[str, Any]:
+        """robomimic's ``env_args`` description of this environment."""
+        return {
+            "env_name": type(self.env).__name__,
+            "type": 1,  # robomimic EnvType.ROBOSUITE_TYPE
+            "env_kwargs": {
+                "robots": [self.robot],
+                "controller_configs": self._env_kwargs(self.robot, self.seed)["controller_configs"],
+                "control_freq": CONTROL_FREQ,
+                "has_renderer": False,
+                "has_offscreen_renderer": False,
+                "use_camera_obs": False,
+                "use_object_obs": True,
+            },
+            "assistive_teleop_task": self.name,
+        }
+
+    def env_args_json(self) -> str:
+        return json.dumps(self.env_args())
+
+    def close(self) -> None:
+        self.env.close()
+
+    def __enter__(self) -> Task:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _mat_to_quat(mat: FloatArray) -> FloatArray:
+    """Rotation matrix (3, 3) to a canonical xyzw quaternion."""
+    from scipy.spatial.transform import Rotation
+
+    return geo.quat_canonical(Rotation.from_matrix(mat).as_quat())
