@@ -1,0 +1,76 @@
+"""One recorded episode in memory: the unit the store writes, the sampler reads and the UI records."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from assistive_teleop import spec
+from assistive_teleop.errors import DatasetError
+
+__all__ = ["Episode"]
+
+
+@dataclass
+class Episode:
+    """A demonstration of T control steps at 20 Hz.
+
+    Step t holds the state observed *before* action t was executed (robomimic's convention).
+    """
+
+    task: str
+    robot: str
+    seed: int
+    state_vec: NDArray[np.float64]  # (T, STATE_DIM)
+    action_vec: NDArray[np.float64]  # (T, ACTION_DIM) absolute world-frame targets
+    object_mask: NDArray[np.bool_]  # (T, NUM_SLOTS) slot presence per step
+    action_mode: NDArray[np.int8]  # (T,) spec.ActionMode: -1 demo, 0 robot, 1 human
+    sim_states: NDArray[np.float64]  # (T, S) simulator's flattened state, for exact replay
+    env_actions: NDArray[np.float64]  # (T, A) the action the robosuite env received (robomimic `actions`)
+    entity_extents: NDArray[np.float64]  # (NUM_SLOTS, 3) box sizes for the corner loss
+    success: bool
+    model_file: str = ""  # MJCF of the scene
+    obs: dict[str, NDArray[Any]] = field(default_factory=dict)  # robomimic obs/<key> arrays, (T, ...)
+    attrs: dict[str, Any] = field(default_factory=dict)  # extra per-demo attributes (JSON-able scalars)
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def __len__(self) -> int:
+        return int(self.state_vec.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        return len(self) / 20.0
+
+    @property
+    def human_steps(self) -> int:
+        """Steps under human control: all of a manual demo, the interventions of an assisted one."""
+        return int(np.sum(self.action_mode != spec.ActionMode.ROBOT))
+
+    def validate(self) -> None:
+        T = len(self)
+        checks: list[tuple[str, tuple[int, ...], tuple[int, ...]]] = [
+            ("state_vec", self.state_vec.shape, (T, spec.STATE_DIM)),
+            ("action_vec", self.action_vec.shape, (T, spec.ACTION_DIM)),
+            ("object_mask", self.object_mask.shape, (T, spec.NUM_SLOTS)),
+            ("action_mode", self.action_mode.shape, (T,)),
+            ("entity_extents", self.entity_extents.shape, (spec.NUM_SLOTS, 3)),
+        ]
+        for name, got, want in checks:
+            if got != want:
+                raise DatasetError(f"episode of task {self.task!r}: {name} has shape {got}, expected {want}")
+        for name in ("sim_states", "env_actions"):
+            arr = getattr(self, name)
+            if arr.ndim != 2 or arr.shape[0] != T:
+                raise DatasetError(f"episode of task {self.task!r}: {name} has shape {arr.shape}, expected ({T}, n)")
+        if T == 0:
+            raise DatasetError(f"episode of task {self.task!r} has no steps")
+        if not (np.all(np.isfinite(self.state_vec)) and np.all(np.isfinite(self.action_vec))):
+            raise DatasetError(f"episode of task {self.task!r} (seed {self.seed}) contains NaN or inf")
+        bad = set(np.unique(self.action_mode).tolist()) - {-1, 0, 1}
+        if bad:
+            raise DatasetError(f"episode of task {self.task!r}: action_mode values {sorted(bad)} not in -1, 0, 1")
