@@ -5,7 +5,7 @@ from __future__ import annotations
 from assistive_teleop.errors import TaskError
 from assistive_teleop.sim.base import CONTROL_FREQ, Task
 
-__all__ = ["CONTROL_FREQ", "TASK_NAMES", "Task", "make_task", "task_class"]
+__all__ = ["CONTROL_FREQ", "TASK_NAMES", "Task", "describe_tasks", "make_task", "task_class"]
 
 
 def _registry() -> dict[str, type[Task]]:
@@ -31,3 +31,15 @@ def make_task(name: str, seed: int, robot: str = "Panda") -> Task:
     if robot not in cls.robots_supported:
         raise TaskError(f"task {name!r} supports robots {cls.robots_supported}, not {robot!r}")
     return cls(seed=seed, robot=robot)
+
+
+def describe_tasks() -> str:
+    """A table of every task: entities, randomisation, horizon and default fine-tuning demonstrations."""
+    lines = ["task | robots | entities | randomisation | horizon (steps) | fine-tune demos", "--- | --- | --- | --- | --- | ---"]
+    for cls in _registry().values():
+        s = cls.spec
+        lines.append(
+            f"{s.name} | {', '.join(cls.robots_supported)} | {', '.join(s.entities)} | {s.randomisation} | "
+            f"{s.horizon} | {s.finetune_demos}"
+        )
+    return "\n".join(lines)
