@@ -1,0 +1,23 @@
+"""Scripted experts per task: the manual tele-op baseline and the simulated operator's hands."""
+
+from __future__ import annotations
+
+from assistive_teleop.errors import TaskError
+from assistive_teleop.experts.base import ScriptedExpert
+from assistive_teleop.experts.rollout import EpisodeRecorder, run_expert_episode
+
+__all__ = ["EpisodeRecorder", "ScriptedExpert", "make_expert", "run_expert_episode"]
+
+
+def _registry() -> dict[str, type[ScriptedExpert]]:
+    from assistive_teleop.experts.stack import StackExpert
+
+    return {"stack": StackExpert}
+
+
+def make_expert(task_name: str, seed: int) -> ScriptedExpert:
+    """The scripted expert of ``task_name`` with the human-like style drawn from ``seed``."""
+    reg = _registry()
+    if task_name not in reg:
+        raise TaskError(f"no scripted expert for task {task_name!r}; experts exist for {', '.join(sorted(reg))}")
+    return reg[task_name](rng=seed)

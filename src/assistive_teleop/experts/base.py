@@ -1,0 +1,190 @@
+"""Scripted experts: closed-loop waypoint planners in end-effector space with human-like variation.
+
+An expert is a list of ``Segment``s planned from the *current* scene (so it can start mid-episode, which is
+how the simulated operator takes over). Each segment's goal is re-read from the scene every step, so the
+expert tracks objects that move. The commanded target moves towards the goal with a trapezoidal speed
+profile; the seed sets the person's tempo, the curvature of approach paths, small pauses and a slow hand
+tremor, so demonstrations vary the way tele-operated ones do.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from assistive_teleop import geometry as geo
+from assistive_teleop import spec
+from assistive_teleop.sim.base import CONTROL_FREQ, Task
+
+__all__ = ["CLOSE", "OPEN", "ExpertStyle", "ScriptedExpert", "Segment", "down_grasp_quat"]
+
+FloatArray = NDArray[np.float64]
+DT = 1.0 / CONTROL_FREQ
+OPEN, CLOSE = 0.0, 1.0
+
+
+@dataclass
+class Segment:
+    """Move the end effector to ``goal(task)`` holding ``gripper``, then wait ``dwell`` seconds."""
+
+    name: str
+    goal: Callable[[Task], FloatArray]  # world target pose (7,), re-evaluated every step
+    gripper: float
+    speed: float = 0.25  # m/s cruise speed of the commanded target
+    tol: float = 0.006  # m: the segment ends when the real end effector is this close to the goal
+    rot_tol: float = 0.08  # rad
+    dwell: float = 0.0  # s to wait once there (e.g. while the fingers close)
+    curve: float = 0.0  # m: peak sideways bow of the path (human-like approach), 0 for a straight line
+    track: bool = True  # re-read the goal every step; False freezes it at the segment's start (EE-relative goals)
+    timeout: float = 2.0  # s at the goal: stop waiting for tolerance and move on (contact can block arrival)
+
+
+@dataclass
+class ExpertStyle:
+    """The seed's 'person': tempo, path curvature, pauses, tremor. Drawn once per episode."""
+
+    tempo: float = 1.0  # multiplies every cruise speed
+    curve_scale: float = 0.0  # m, scale of approach-path bows
+    pause_prob: float = 0.0  # chance of a short hesitation after a segment
+    tremor: float = 0.0  # m, std of the slow positional wobble of the hand
+    accel: float = 0.8  # m/s^2 of the commanded target
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator) -> ExpertStyle:
+        return cls(
+            tempo=float(rng.uniform(0.7, 1.3)),
+            curve_scale=float(rng.uniform(0.0, 0.05)),
+            pause_prob=float(rng.uniform(0.0, 0.35)),
+            tremor=float(rng.uniform(0.0, 0.0015)),
+            accel=float(rng.uniform(0.5, 1.0)),
+        )
+
+
+@dataclass
+class _Progress:
+    index: int = 0
+    start_pose: FloatArray | None = None
+    elapsed: float = 0.0
+    at_goal: float = 0.0
+    arrived_for: float = 0.0
+    pause_left: float = 0.0
+    goal: FloatArray | None = None
+    curve_dir: FloatArray = field(default_factory=lambda: np.zeros(3))
+
+
+class ScriptedExpert(ABC):
+    """Base class: subclasses implement ``plan(task)``; ``act(task)`` streams smooth absolute targets."""
+
+    def __init__(self, rng: np.random.Generator | int = 0, style: ExpertStyle | None = None) -> None:
+        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.style = style if style is not None else ExpertStyle.draw(self.rng)
+        self.segments: list[Segment] = []
+        self._p = _Progress()
+        self._cmd: FloatArray | None = None
+        self._speed = 0.0
+        self._tremor = np.zeros(3)
+
+    @abstractmethod
+    def plan(self, task: Task) -> list[Segment]:
+        """The segments that finish the task from the current scene (they may skip what is already done)."""
+
+    def reset(self, task: Task) -> None:
+        """(Re)plan from the current scene; call at the start of an episode or when taking over mid-episode."""
+        self.segments = self.plan(task)
+        self._cmd = task.ee_pose()
+        self._speed = 0.0
+        self._start_segment(task, 0)
+
+    @property
+    def done(self) -> bool:
+        return self._p.index >= len(self.segments)
+
+    @property
+    def phase(self) -> str:
+        return self.segments[self._p.index].name if not self.done else "done"
+
+    def _start_segment(self, task: Task, index: int) -> None:
+        self._p = _Progress(index=index, start_pose=None if self._cmd is None else self._cmd.copy())
+        if index < len(self.segments) and self.segments[index].curve > 0:
+            d = self.rng.normal(size=3)
+            d[2] = abs(d[2])  # bow upwards or sideways, never into the table
+            self._p.curve_dir = d / (np.linalg.norm(d) + 1e-9)
+
+    def act(self, task: Task) -> FloatArray:
+        """The next absolute action (8,) for ``task``."""
+        if self._cmd is None:
+            self.reset(task)
+        assert self._cmd is not None
+        if self.done:
+            return spec.pack_action(self._cmd, self.segments[-1].gripper if self.segments else OPEN)
+        seg = self.segments[self._p.index]
+        p = self._p
+        p.elapsed += DT
+        if p.goal is None or seg.track:
+            p.goal = seg.goal(task)
+        goal = p.goal
+        if p.pause_left > 0:  # a hesitation: hold the commanded pose
+            p.pause_left -= DT
+            return self._emit(seg)
+        # Cruise towards the goal with bounded acceleration and deceleration (trapezoidal profile).
+        to_goal = goal[:3] - self._cmd[:3]
+        dist = float(np.linalg.norm(to_goal))
+        v_max = seg.speed * self.style.tempo
+        v_stop = np.sqrt(2 * self.style.accel * dist)  # speed from which we can still stop at the goal
+        self._speed = min(v_max, v_stop, self._speed + self.style.accel * DT)
+        step = min(dist, self._speed * DT)
+        if dist > 1e-9:
+            self._cmd[:3] += to_goal / dist * step
+        # Orientation: cover the remaining angle in proportion to the remaining distance (at least 1.5 rad/s).
+        frac = 1.0 if dist < 1e-6 else min(1.0, max(step / dist, 1.5 * DT))
+        self._cmd[3:] = geo.quat_slerp(self._cmd[3:], goal[3:], frac)
+        # Arrival is judged on the real end effector, not the command.
+        ee = task.ee_pose()
+        pos_err = float(np.linalg.norm(ee[:3] - goal[:3]))
+        rot_err = float(np.linalg.norm(geo.quat_to_rotvec(geo.quat_multiply(geo.quat_conjugate(goal[3:]), ee[3:]))))
+        if (
+            dist < 5e-4
+        ):  # the command is at the goal (tracked goals jitter by a fraction of a mm): wait for the arm to get there, then dwell
+            p.at_goal += DT
+            if (pos_err < seg.tol and rot_err < seg.rot_tol) or p.at_goal > seg.timeout:
+                p.arrived_for += DT
+        if p.arrived_for > 0 and p.arrived_for >= seg.dwell:
+            if self.rng.random() < self.style.pause_prob:
+                p.pause_left = float(self.rng.uniform(0.1, 0.5))
+            self._start_segment(task, p.index + 1)
+            self._p.pause_left = p.pause_left
+        return self._emit(seg, goal)
+
+    def _emit(self, seg: Segment, goal: FloatArray | None = None) -> FloatArray:
+        assert self._cmd is not None
+        out = self._cmd.copy()
+        if seg.curve > 0 and goal is not None and self._p.start_pose is not None:
+            # Bow the path sideways: a sine bump over the fraction of the segment covered.
+            total = np.linalg.norm(goal[:3] - self._p.start_pose[:3]) + 1e-9
+            s = 1.0 - np.linalg.norm(goal[:3] - self._cmd[:3]) / total
+            out[:3] += self._p.curve_dir * seg.curve * self.style.curve_scale / 0.05 * np.sin(np.pi * np.clip(s, 0, 1))
+        if self.style.tremor > 0:
+            self._tremor = 0.9 * self._tremor + self.rng.normal(scale=self.style.tremor * np.sqrt(1 - 0.81), size=3)
+            out[:3] += self._tremor
+        return spec.pack_action(out, seg.gripper)
+
+
+def down_grasp_quat(task: Task, yaw: float, symmetry: float = np.pi / 2) -> FloatArray:
+    """A top-down grip-site orientation at world ``yaw`` (mod ``symmetry``), nearest the gripper's current yaw.
+
+    The gripper's 'down' orientation is the one the robot starts in; yaw is added about world z.
+    """
+    down = _DOWN_QUAT
+    cur_yaw = float(geo.yaw_of(geo.quat_multiply(task.ee_pose()[3:], geo.quat_conjugate(down))))
+    k = np.round((cur_yaw - yaw) / symmetry)
+    best = yaw + k * symmetry
+    return geo.quat_multiply(geo.quat_from_yaw(best), down)
+
+
+# Grip site pointing straight down with the fingers closing along world y (the Panda's home orientation,
+# squared up): x axis along world x, z axis pointing down.
+_DOWN_QUAT = geo.quat_canonical(np.array([1.0, 0.0, 0.0, 0.0]))

@@ -1,0 +1,78 @@
+"""Run a scripted expert on a task and record the episode (the manual tele-op baseline)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from assistive_teleop import spec
+from assistive_teleop.data.episode import Episode
+from assistive_teleop.experts.base import ScriptedExpert
+from assistive_teleop.sim.base import Task
+
+__all__ = ["EpisodeRecorder", "run_expert_episode"]
+
+
+class EpisodeRecorder:
+    """Accumulates steps (state observed before the action, the action, who acted) into an ``Episode``."""
+
+    def __init__(self, task: Task) -> None:
+        self.task = task
+        self.states: list[np.ndarray] = []
+        self.actions: list[np.ndarray] = []
+        self.env_actions: list[np.ndarray] = []
+        self.sim_states: list[np.ndarray] = []
+        self.modes: list[int] = []
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def step(self, action: np.ndarray, mode: int) -> np.ndarray:
+        """Record the current state, execute ``action`` on the task, return the new state."""
+        self.states.append(self.task.observe())
+        self.sim_states.append(self.task.get_sim_state())
+        self.actions.append(np.asarray(action, dtype=np.float64).copy())
+        self.env_actions.append(self.task._to_robosuite(self.actions[-1]))
+        self.modes.append(mode)
+        return self.task.step(action)
+
+    def finish(self, success: bool, **attrs: object) -> Episode:
+        t = self.task
+        n = len(self.states)
+        return Episode(
+            task=t.name,
+            robot=t.robot,
+            seed=t.seed,
+            state_vec=np.asarray(self.states),
+            action_vec=np.asarray(self.actions),
+            object_mask=np.tile(t.object_mask, (n, 1)),
+            action_mode=np.asarray(self.modes, dtype=np.int8),
+            sim_states=np.asarray(self.sim_states),
+            env_actions=np.asarray(self.env_actions),
+            entity_extents=t.spec.slot_extents,
+            success=bool(success),
+            model_file=t.model_xml(),
+            attrs=dict(attrs),
+        )
+
+
+def run_expert_episode(
+    task: Task,
+    expert: ScriptedExpert,
+    seed: int,
+    max_steps: int | None = None,
+    settle_steps: int = 10,
+) -> Episode:
+    """Reset ``task`` to ``seed``, let ``expert`` drive until success (+ ``settle_steps``) or the horizon."""
+    task.reset(seed)
+    expert.reset(task)
+    rec = EpisodeRecorder(task)
+    horizon = max_steps if max_steps is not None else task.horizon
+    success_at: int | None = None
+    while len(rec) < horizon:
+        rec.step(expert.act(task), spec.ActionMode.DEMO)
+        if success_at is None and task.success():
+            success_at = len(rec)
+        if success_at is not None and len(rec) >= success_at + settle_steps:
+            break
+    success = task.success()
+    return rec.finish(success, manual_time_s=len(rec) / 20.0, success_step=-1 if success_at is None else success_at)

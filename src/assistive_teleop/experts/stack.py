@@ -1,0 +1,81 @@
+"""Expert for task A: grasp the blue block from above, lift, carry over the orange block, lower, release."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from assistive_teleop import geometry as geo
+from assistive_teleop.experts.base import CLOSE, OPEN, ScriptedExpert, Segment, down_grasp_quat
+from assistive_teleop.sim.base import FloatArray, Task
+from assistive_teleop.sim.stack import BLUE_HALF, ORANGE_HALF
+
+__all__ = ["StackExpert"]
+
+
+def _holding(task: Task, obj: FloatArray) -> bool:
+    """The block sits between closed fingers."""
+    return task.gripper_state() > 0.35 and float(np.linalg.norm(task.ee_pose()[:3] - obj[:3])) < 0.03
+
+
+class StackExpert(ScriptedExpert):
+    def plan(self, task: Task) -> list[Segment]:
+        r = self.rng
+        hover = float(r.uniform(0.08, 0.14))
+        lift = float(r.uniform(0.10, 0.16))
+        grasp_dz = float(r.uniform(-0.004, 0.004))
+        place_gap = float(r.uniform(0.003, 0.01))
+
+        def blue(t: Task) -> FloatArray:
+            return t.entity_poses()[0]
+
+        def orange(t: Task) -> FloatArray:
+            return t.entity_poses()[1]
+
+        def grasp_quat(t: Task) -> FloatArray:
+            return down_grasp_quat(t, float(geo.yaw_of(blue(t)[3:])))
+
+        def above_blue(t: Task) -> FloatArray:
+            b = blue(t)
+            return np.concatenate([b[:3] + [0, 0, hover], grasp_quat(t)])
+
+        def at_blue(t: Task) -> FloatArray:
+            b = blue(t)
+            return np.concatenate([b[:3] + [0, 0, grasp_dz], grasp_quat(t)])
+
+        # Once grasped, keep the hand's orientation and place by the block's offset in the hand.
+        def lifted(t: Task) -> FloatArray:
+            ee = t.ee_pose()
+            return np.concatenate([[ee[0], ee[1], orange(t)[2] + lift], ee[3:]])
+
+        def above_orange(t: Task) -> FloatArray:
+            o, ee, b = orange(t), t.ee_pose(), blue(t)
+            offset = ee[:3] - b[:3]
+            tgt = o[:3] + offset
+            tgt[2] = o[2] + lift
+            return np.concatenate([tgt, down_grasp_quat(t, float(geo.yaw_of(o[3:])))])
+
+        def on_orange(t: Task) -> FloatArray:
+            o, ee, b = orange(t), t.ee_pose(), blue(t)
+            offset = ee[:3] - b[:3]
+            tgt = o[:3] + offset
+            tgt[2] = o[2] + ORANGE_HALF + BLUE_HALF + place_gap + offset[2]
+            return np.concatenate([tgt, ee[3:]])
+
+        def retreat(t: Task) -> FloatArray:
+            ee = t.ee_pose()
+            return np.concatenate([ee[:3] + [0, 0, 0.08], ee[3:]])
+
+        fast, slow = float(r.uniform(0.2, 0.3)), float(r.uniform(0.06, 0.1))
+        pick = [
+            Segment("approach", above_blue, OPEN, speed=fast, tol=0.01, curve=0.04),
+            Segment("descend", at_blue, OPEN, speed=slow, tol=0.005),
+            Segment("grasp", at_blue, CLOSE, speed=slow, dwell=float(r.uniform(0.4, 0.7))),
+        ]
+        place = [
+            Segment("lift", lifted, CLOSE, speed=slow * 1.5, tol=0.015, track=False),
+            Segment("carry", above_orange, CLOSE, speed=fast, tol=0.01, curve=0.03),
+            Segment("lower", on_orange, CLOSE, speed=slow, tol=0.006, timeout=1.0, track=False),
+            Segment("release", on_orange, OPEN, speed=slow, dwell=float(r.uniform(0.3, 0.5)), timeout=0.5, track=False),
+            Segment("retreat", retreat, OPEN, speed=slow, tol=0.02, timeout=1.0, track=False),
+        ]
+        return place if _holding(task, blue(task)) else pick + place
