@@ -35,7 +35,10 @@ def make_task(name: str, seed: int, robot: str = "Panda") -> Task:
 
 def describe_tasks() -> str:
     """A table of every task: entities, randomisation, horizon and default fine-tuning demonstrations."""
-    lines = ["task | robots | entities | randomisation | horizon (steps) | fine-tune demos", "--- | --- | --- | --- | --- | ---"]
+    lines = [
+        "task | robots | entities | randomisation | horizon (steps) | fine-tune demos",
+        "--- | --- | --- | --- | --- | ---",
+    ]
     for cls in _registry().values():
         s = cls.spec
         lines.append(
