@@ -146,9 +146,8 @@ class ScriptedExpert(ABC):
         ee = task.ee_pose()
         pos_err = float(np.linalg.norm(ee[:3] - goal[:3]))
         rot_err = float(np.linalg.norm(geo.quat_to_rotvec(geo.quat_multiply(geo.quat_conjugate(goal[3:]), ee[3:]))))
-        if (
-            dist < 5e-4
-        ):  # the command is at the goal (tracked goals jitter by a fraction of a mm): wait for the arm to get there, then dwell
+        # The command is at the goal (tracked goals jitter by a fraction of a mm): wait for the arm, then dwell.
+        if dist < 5e-4:
             p.at_goal += DT
             if (pos_err < seg.tol and rot_err < seg.rot_tol) or p.at_goal > seg.timeout:
                 p.arrived_for += DT
