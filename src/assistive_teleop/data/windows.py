@@ -1,0 +1,192 @@
+"""The T_s window sampler: episode windows in the window frame, with past/future, padding masks and tokens.
+
+A window covers T_s consecutive steps of one episode. Its first T_p steps are the observed past; the rest
+are the future to forecast. Poses are expressed in the *window frame*, the end-effector pose at step
+T_p - 1 (the last observed one), which is defined the same way in training and at rollout:
+
+- the end-effector pose of the state and the target pose of the action become relative to that pose;
+- the gripper state, the gripper command and the object poses (already relative to the end effector at
+  their own step) are unchanged.
+
+Episodes shorter than T_s are padded at the end; ``valid`` marks the real steps so that padding never
+counts in the loss. Position tokens quantise the cumulative corner distance of the end-effector box counted
+from the episode's first step (``geometry.position_tokens``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from assistive_teleop import geometry, spec
+from assistive_teleop.data.episode import Episode
+from assistive_teleop.errors import ConfigError, DatasetError
+
+__all__ = [
+    "WindowBatch",
+    "WindowSampler",
+    "episode_travel",
+    "from_window_frame",
+    "to_window_frame",
+    "window_statistics",
+]
+
+F64 = NDArray[np.float64]
+
+
+def episode_travel(ee_poses: NDArray[np.floating], start: float = 0.0) -> F64:
+    """Cumulative corner distance n_t (metres, before quantisation) of the end-effector box, (T,)."""
+    return geometry.cumulative_corner_distance(ee_poses, spec.EE_BOX_EXTENTS, start=start)
+
+
+def to_window_frame(
+    state: NDArray[np.floating], action: NDArray[np.floating], reference: NDArray[np.floating]
+) -> tuple[F64, F64]:
+    """World-frame states (..., T, 36) and actions (..., T, 8) into the frame of ``reference`` (..., 7)."""
+    ref = np.asarray(reference, dtype=np.float64)[..., None, :]  # (..., 1, 7)
+    s = np.array(state, dtype=np.float64)
+    a = np.array(action, dtype=np.float64)
+    s[..., spec.STATE_EE_POSE] = geometry.relative_pose(ref, s[..., spec.STATE_EE_POSE])
+    a[..., spec.ACTION_POSE] = geometry.relative_pose(ref, a[..., spec.ACTION_POSE])
+    return s, a
+
+
+def from_window_frame(
+    state: NDArray[np.floating], action: NDArray[np.floating], reference: NDArray[np.floating]
+) -> tuple[F64, F64]:
+    """The inverse of ``to_window_frame``; predicted quaternions are normalised (w >= 0) on the way."""
+    ref = np.asarray(reference, dtype=np.float64)[..., None, :]  # (..., 1, 7)
+    s = np.array(state, dtype=np.float64)
+    a = np.array(action, dtype=np.float64)
+    s[..., spec.STATE_EE_POSE] = geometry.pose_compose(ref, s[..., spec.STATE_EE_POSE])
+    a[..., spec.ACTION_POSE] = geometry.pose_compose(ref, a[..., spec.ACTION_POSE])
+    return s, a
+
+
+@dataclass
+class WindowBatch:
+    """B windows of T steps (numpy; the trainer moves them to torch)."""
+
+    state: NDArray[np.float32]  # (B, T, 36) window frame, zero on padding
+    action: NDArray[np.float32]  # (B, T, 8) window frame, zero on padding
+    tokens: NDArray[np.int64]  # (B, T) quantised cumulative corner distance
+    observed: NDArray[np.bool_]  # (B, T) t < T_p: the inputs the model may see
+    valid: NDArray[np.bool_]  # (B, T) real steps (False on padding past the episode's end)
+    object_mask: NDArray[np.bool_]  # (B, T, NUM_SLOTS) present object slots
+    extents: NDArray[np.float32]  # (B, NUM_SLOTS, 3) object box sizes
+    reference: NDArray[np.float64]  # (B, 7) world pose of the window frame (EE at T_p - 1)
+    past_len: NDArray[np.int64]  # (B,) T_p
+
+    @property
+    def loss_mask(self) -> NDArray[np.bool_]:
+        """(B, T) the steps the loss covers: future (t >= T_p) and real."""
+        return self.valid & ~self.observed
+
+    def __len__(self) -> int:
+        return int(self.state.shape[0])
+
+
+class WindowSampler:
+    """Samples training windows from a list of episodes, uniformly over their time steps.
+
+    Args:
+        episodes: the episodes (any split); each needs at least 2 steps (one past, one future).
+        window: T_s, steps per window.
+        past_range: (min, max) of T_p, sampled uniformly (inclusive) and capped so that at least one real
+            future step remains. The paper uses (1, 350) with T_s = 400.
+        token_resolution, num_tokens: the position-token quantisation (``ModelConfig``).
+    """
+
+    def __init__(
+        self,
+        episodes: Sequence[Episode],
+        window: int,
+        past_range: tuple[int, int],
+        token_resolution: float,
+        num_tokens: int,
+    ) -> None:
+        lo, hi = past_range
+        if window < 2:
+            raise ConfigError(f"window (T_s) must be at least 2 steps, got {window}")
+        if not 1 <= lo <= hi < window:
+            raise ConfigError(f"past_range {past_range} must satisfy 1 <= min <= max < window ({window})")
+        usable = [ep for ep in episodes if len(ep) >= 2]
+        if not usable:
+            raise DatasetError(
+                f"no usable episodes: {len(episodes)} given, none with at least 2 steps; record longer episodes"
+            )
+        self.window, self.past_range = window, (lo, hi)
+        self.token_resolution, self.num_tokens = token_resolution, num_tokens
+        self.lengths = np.array([len(ep) for ep in usable], dtype=np.int64)
+        self.offsets = np.concatenate([[0], np.cumsum(self.lengths)[:-1]])
+        self._state = np.concatenate([ep.state_vec for ep in usable]).astype(np.float64)
+        self._action = np.concatenate([ep.action_vec for ep in usable]).astype(np.float64)
+        self._travel = np.concatenate([episode_travel(ep.state_vec[:, spec.STATE_EE_POSE]) for ep in usable])
+        self._objmask = np.concatenate([ep.object_mask for ep in usable]).astype(bool)
+        self._extents = np.stack([ep.entity_extents for ep in usable]).astype(np.float32)  # (E, J, 3)
+
+    @property
+    def num_episodes(self) -> int:
+        return len(self.lengths)
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> WindowBatch:
+        """``batch_size`` random windows; episodes are drawn in proportion to their length."""
+        ep = rng.choice(self.num_episodes, size=batch_size, p=self.lengths / self.lengths.sum())
+        L = self.lengths[ep]
+        start = rng.integers(0, np.maximum(L - self.window, 0) + 1)  # (B,)
+        n_real = np.minimum(self.window, L - start)  # (B,)
+        hi = np.minimum(self.past_range[1], n_real - 1)
+        lo = np.minimum(self.past_range[0], hi)
+        past = rng.integers(lo, hi + 1)  # (B,)
+        return self.make(ep, start, past)
+
+    def make(self, ep: NDArray[np.int64], start: NDArray[np.int64], past: NDArray[np.int64]) -> WindowBatch:
+        """The windows of episodes ``ep`` starting at ``start`` with T_p = ``past`` (all (B,))."""
+        T = self.window
+        L = self.lengths[ep]
+        t = np.arange(T)[None, :]  # (1, T)
+        valid = start[:, None] + t < L[:, None]  # (B, T)
+        idx = self.offsets[ep][:, None] + np.minimum(start[:, None] + t, L[:, None] - 1)  # (B, T) clamped gather
+        ref = self._state[self.offsets[ep] + start + past - 1, spec.STATE_EE_POSE]  # (B, 7)
+        state, action = to_window_frame(self._state[idx], self._action[idx], ref)  # (B, T, 36), (B, T, 8)
+        state[~valid] = 0.0
+        action[~valid] = 0.0
+        tokens = geometry.position_tokens(self._travel[idx], self.token_resolution, self.num_tokens)  # (B, T)
+        return WindowBatch(
+            state=state.astype(np.float32),
+            action=action.astype(np.float32),
+            tokens=tokens,
+            observed=t < past[:, None],
+            valid=valid,
+            object_mask=self._objmask[idx] & valid[..., None],
+            extents=self._extents[ep],
+            reference=ref,
+            past_len=past.astype(np.int64),
+        )
+
+
+def window_statistics(sampler: WindowSampler, num_windows: int = 512, seed: int = 0) -> dict[str, F64]:
+    """Mean and std of window-frame states and actions over the real steps of sampled windows.
+
+    Object slots count only where present; a dimension that never varies gets std 1e-3 (not 0). These are
+    the normalisation statistics stored in the checkpoint.
+    """
+    rng = np.random.default_rng(seed)
+    chunks = [sampler.sample(min(64, num_windows - i), rng) for i in range(0, num_windows, 64)]
+    states = np.concatenate([b.state[b.valid] for b in chunks]).astype(np.float64)  # (N, 36)
+    actions = np.concatenate([b.action[b.valid] for b in chunks]).astype(np.float64)  # (N, 8)
+    present = np.concatenate([b.object_mask[b.valid] for b in chunks])  # (N, J)
+    w = np.ones_like(states)
+    w[:, spec.STATE_OBJECTS] = np.repeat(present, spec.POSE_DIM, axis=1)
+    count = w.sum(0)
+    s_mean = np.where(count > 0, (w * states).sum(0) / np.maximum(count, 1), 0.0)
+    s_var = np.where(count > 1, (w * (states - s_mean) ** 2).sum(0) / np.maximum(count, 1), 1.0)
+    return {
+        "state_mean": s_mean,
+        "state_std": np.maximum(np.sqrt(s_var), 1e-3),
+        "action_mean": actions.mean(0),
+        "action_std": np.maximum(actions.std(0), 1e-3),
+    }

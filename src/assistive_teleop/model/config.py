@@ -1,0 +1,79 @@
+"""The forecaster's architecture as one typed, validated dataclass (the paper's numbers are the defaults)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from assistive_teleop import spec
+from assistive_teleop.errors import CheckpointError, ConfigError
+
+__all__ = ["ModelConfig"]
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Shape of the forecasting transformer (paper §3; DESIGN.md "Model" and "Positional token").
+
+    The position token quantises the cumulative corner distance n_t (metres of travel summed over the 8 corners
+    of the end-effector box, from the episode's first step) into ``position_resolution``-metre bins: 0.05 m of
+    summed corner travel is about 6 mm of pure translation of the end effector. Tokens 0 .. num_position_tokens - 1
+    are distances (the last one absorbs everything beyond ~51 m); token ``num_position_tokens`` is reserved for
+    masked future steps, whose distance is unknown.
+    """
+
+    n_layer: int = 6
+    n_head: int = 8
+    n_embd: int = 256  # width of the transformer; state and action embeddings are n_embd // 2 each
+    block_size: int = 400  # T_s: tokens (time steps) per window; also the size of the index embedding
+    dropout: float = 0.0
+    causal: bool = True  # GPT-style attention; False attends both ways (BERT-style)
+    use_position_token: bool = True  # ablation switch: the paper's n_t embedding
+    use_index_embedding: bool = True  # ablation switch: learned index-in-window embedding
+    position_resolution: float = 0.05  # metres of summed corner travel per token
+    num_position_tokens: int = 1024
+    mlp_ratio: int = 4
+    state_dim: int = spec.STATE_DIM
+    action_dim: int = spec.ACTION_DIM
+
+    def __post_init__(self) -> None:
+        positive = ("n_layer", "n_head", "n_embd", "block_size", "num_position_tokens", "mlp_ratio")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"ModelConfig.{name} must be positive, got {getattr(self, name)}")
+        if self.n_embd % 2:
+            raise ConfigError(f"ModelConfig.n_embd must be even (state ⊕ action halves), got {self.n_embd}")
+        if self.n_embd % self.n_head:
+            raise ConfigError(f"ModelConfig.n_embd={self.n_embd} is not divisible by n_head={self.n_head}")
+        if not 0.0 <= self.dropout < 1.0:
+            raise ConfigError(f"ModelConfig.dropout must be in [0, 1), got {self.dropout}")
+        if self.position_resolution <= 0:
+            raise ConfigError(f"ModelConfig.position_resolution must be positive, got {self.position_resolution}")
+        if (self.state_dim, self.action_dim) != (spec.STATE_DIM, spec.ACTION_DIM):
+            raise ConfigError(
+                f"ModelConfig state/action dims ({self.state_dim}, {self.action_dim}) do not match spec.py "
+                f"({spec.STATE_DIM}, {spec.ACTION_DIM})"
+            )
+
+    @property
+    def masked_token(self) -> int:
+        """The reserved position token of masked (future) steps."""
+        return self.num_position_tokens
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ModelConfig:
+        """Rebuild from ``to_dict`` output; a missing or unknown field raises CheckpointError naming it."""
+        names = {f.name for f in fields(cls)}
+        missing = sorted(names - d.keys())
+        unknown = sorted(d.keys() - names)
+        if missing:
+            raise CheckpointError(f"model config is missing field(s) {missing}; the checkpoint is incomplete")
+        if unknown:
+            raise CheckpointError(f"model config has unknown field(s) {unknown}; written by another version?")
+        try:
+            return cls(**d)
+        except (ConfigError, TypeError) as e:
+            raise CheckpointError(f"model config in checkpoint is invalid: {e}") from e

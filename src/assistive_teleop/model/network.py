@@ -1,0 +1,153 @@
+"""The forecasting transformer (paper §3), readable top to bottom: embeddings, GPT blocks, linear decoders.
+
+One token per time step t of a window of T <= block_size steps:
+
+    s_emb = F_s(s_t), a_emb = F_a(a_t), n_emb = F_n(n_t) [+ F_i(t)]           each in R^(n_embd/2)
+    x_t   = LN((s_emb + n_emb) ⊕ (a_emb + n_emb))                              in R^n_embd
+    y_t   = GPT(x)_t ;  ŝ_t = g_s(y_t), â_t = g_a(y_t)
+
+Inputs of steps that are not observed (t >= T_p) are replaced by zeros (after normalisation) and their position
+token by the reserved ``masked_token``, inside ``forward``: nothing the caller passes for future steps can reach
+the prediction. States and actions arrive in the window frame (poses relative to the end effector at T_p - 1,
+``data.windows``) and un-normalised; the normaliser is a submodule and runs in fp32.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from assistive_teleop.errors import ConfigError
+from assistive_teleop.model.config import ModelConfig
+from assistive_teleop.model.normalizer import Normalizer
+
+__all__ = ["ForecastTransformer"]
+
+
+class SelfAttention(nn.Module):
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.n_head = cfg.n_head
+        self.causal = cfg.causal
+        self.dropout = cfg.dropout
+        self.qkv = nn.Linear(cfg.n_embd, 3 * cfg.n_embd)
+        self.proj = nn.Linear(cfg.n_embd, cfg.n_embd)
+        self.resid_drop = nn.Dropout(cfg.dropout)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        B, T, C = x.shape
+        q, k, v = self.qkv(x).split(C, dim=2)  # 3 x (B, T, C)
+        q = q.view(B, T, self.n_head, C // self.n_head).transpose(1, 2)  # (B, nh, T, hs)
+        k = k.view(B, T, self.n_head, C // self.n_head).transpose(1, 2)  # (B, nh, T, hs)
+        v = v.view(B, T, self.n_head, C // self.n_head).transpose(1, 2)  # (B, nh, T, hs)
+        p = self.dropout if self.training else 0.0
+        y = F.scaled_dot_product_attention(q, k, v, dropout_p=p, is_causal=self.causal)  # (B, nh, T, hs)
+        y = y.transpose(1, 2).contiguous().view(B, T, C)  # (B, T, C)
+        return self.resid_drop(self.proj(y))
+
+
+class MLP(nn.Module):
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.fc = nn.Linear(cfg.n_embd, cfg.mlp_ratio * cfg.n_embd)
+        self.proj = nn.Linear(cfg.mlp_ratio * cfg.n_embd, cfg.n_embd)
+        self.drop = nn.Dropout(cfg.dropout)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.drop(self.proj(F.gelu(self.fc(x))))
+
+
+class Block(nn.Module):
+    """Pre-LN transformer block, as GPT-2."""
+
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.ln_1 = nn.LayerNorm(cfg.n_embd)
+        self.attn = SelfAttention(cfg)
+        self.ln_2 = nn.LayerNorm(cfg.n_embd)
+        self.mlp = MLP(cfg)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = x + self.attn(self.ln_1(x))
+        return x + self.mlp(self.ln_2(x))
+
+
+class ForecastTransformer(nn.Module):
+    """States and actions of T_p observed steps in, states and actions of all T steps out."""
+
+    def __init__(self, cfg: ModelConfig, normalizer: Normalizer | None = None) -> None:
+        super().__init__()
+        self.cfg = cfg
+        half = cfg.n_embd // 2
+        self.normalizer = normalizer if normalizer is not None else Normalizer()
+        self.state_emb = nn.Linear(cfg.state_dim, half)  # F_s
+        self.action_emb = nn.Linear(cfg.action_dim, half)  # F_a
+        # F_n: distance tokens plus one reserved token for masked steps; F_i: index in the window.
+        self.pos_emb = nn.Embedding(cfg.num_position_tokens + 1, half) if cfg.use_position_token else None
+        self.index_emb = nn.Embedding(cfg.block_size, half) if cfg.use_index_embedding else None
+        self.ln_in = nn.LayerNorm(cfg.n_embd)
+        self.drop = nn.Dropout(cfg.dropout)
+        self.blocks = nn.ModuleList([Block(cfg) for _ in range(cfg.n_layer)])
+        self.ln_f = nn.LayerNorm(cfg.n_embd)
+        self.state_head = nn.Linear(cfg.n_embd, cfg.state_dim)  # g_s
+        self.action_head = nn.Linear(cfg.n_embd, cfg.action_dim)  # g_a
+        self.apply(self._init_weights)
+        for name, p in self.named_parameters():
+            if name.endswith("proj.weight"):  # GPT-2: scale residual projections by depth
+                nn.init.normal_(p, mean=0.0, std=0.02 / math.sqrt(2 * cfg.n_layer))
+
+    @staticmethod
+    def _init_weights(m: nn.Module) -> None:
+        if isinstance(m, nn.Linear):
+            nn.init.normal_(m.weight, mean=0.0, std=0.02)
+            if m.bias is not None:
+                nn.init.zeros_(m.bias)
+        elif isinstance(m, nn.Embedding):
+            nn.init.normal_(m.weight, mean=0.0, std=0.02)
+
+    def num_params(self) -> int:
+        return sum(p.numel() for p in self.parameters())
+
+    def forward(
+        self,
+        state: torch.Tensor,
+        action: torch.Tensor,
+        tokens: torch.Tensor,
+        observed: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Predict every step of the window.
+
+        Args:
+            state: (B, T, 36) window-frame states; only steps with ``observed`` are read.
+            action: (B, T, 8) window-frame actions; only steps with ``observed`` are read.
+            tokens: (B, T) int64 quantised cumulative corner distance; only observed steps are read.
+            observed: (B, T) bool, True for the T_p past steps.
+
+        Returns:
+            (B, T, 36) states and (B, T, 8) actions, un-normalised fp32 in the window frame; the gripper
+            entries (``spec.STATE_GRIPPER``, ``spec.ACTION_GRIPPER``) are logits.
+        """
+        n_steps = state.shape[1]  # T
+        if n_steps > self.cfg.block_size:
+            raise ConfigError(f"window of {n_steps} steps exceeds the model's block_size {self.cfg.block_size}")
+        obs = observed.unsqueeze(-1)  # (B, T, 1)
+        s = torch.where(obs, self.normalizer.normalize_state(state), 0.0)  # (B, T, 36) fp32
+        a = torch.where(obs, self.normalizer.normalize_action(action), 0.0)  # (B, T, 8) fp32
+        s_emb = self.state_emb(s)  # (B, T, C/2)
+        a_emb = self.action_emb(a)  # (B, T, C/2)
+        n_emb = torch.zeros_like(s_emb)  # (B, T, C/2)
+        if self.pos_emb is not None:
+            tok = torch.where(observed, tokens.clamp(0, self.cfg.num_position_tokens - 1), self.cfg.masked_token)
+            n_emb = n_emb + self.pos_emb(tok)  # (B, T, C/2)
+        if self.index_emb is not None:
+            n_emb = n_emb + self.index_emb(torch.arange(n_steps, device=state.device))  # (T, C/2) broadcast
+        x = self.drop(self.ln_in(torch.cat([s_emb + n_emb, a_emb + n_emb], dim=-1)))  # (B, T, C)
+        for block in self.blocks:
+            x = block(x)  # (B, T, C)
+        y = self.ln_f(x)  # (B, T, C)
+        state_out = self.normalizer.unnormalize_state(self.state_head(y))  # (B, T, 36) fp32
+        action_out = self.normalizer.unnormalize_action(self.action_head(y))  # (B, T, 8) fp32
+        return state_out, action_out

@@ -1,0 +1,352 @@
+"""The training loop: AdamW on sampled windows, validation with early stopping, checkpoints, resume, DDP.
+
+One function trains: ``train(preset, train_episodes, valid_episodes, out)``. It writes
+
+    out/best/   the checkpoint with the lowest held-out forecast loss (the one to use)
+    out/last/   a resumable checkpoint (weights + AdamW + step + RNG), rewritten periodically
+    out/tb/     TensorBoard logs
+
+and resumes from ``out/last`` when it exists. Under ``torchrun`` (WORLD_SIZE > 1) it runs data-parallel
+(gloo on CPU, nccl on GPUs); rank 0 writes, every rank takes the same early-stopping decisions.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from torch.nn.parallel import DistributedDataParallel
+from tqdm import tqdm
+
+from assistive_teleop.data.episode import Episode
+from assistive_teleop.data.windows import WindowBatch, WindowSampler, window_statistics
+from assistive_teleop.errors import ConfigError, DatasetError
+from assistive_teleop.model.loss import forecast_loss
+from assistive_teleop.model.network import ForecastTransformer
+from assistive_teleop.model.normalizer import Normalizer
+from assistive_teleop.train import checkpoint as ckpt
+from assistive_teleop.train.presets import TrainPreset
+
+__all__ = ["TrainResult", "batch_to_torch", "bf16_supported", "evaluate", "train"]
+
+
+@dataclass
+class TrainResult:
+    out: Path
+    steps: int
+    best_step: int
+    best_valid: dict[str, float]
+    final_train_loss: float
+    elapsed_s: float
+    stopped_by: str  # "steps" | "time budget" | "early stopping"
+    history: list[dict[str, float]] = field(default_factory=list)
+
+
+def bf16_supported(device: torch.device) -> bool:
+    """bf16 autocast pays on GPUs and on CPUs with native bf16 (AVX512-BF16 or AMX)."""
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return ("avx512_bf16" in flags or "amx_bf16" in flags) and torch.backends.mkldnn.is_available()
+
+
+def autocast(device: torch.device, enabled: bool) -> contextlib.AbstractContextManager[Any]:
+    if not enabled:
+        return contextlib.nullcontext()
+    return torch.autocast(device.type, dtype=torch.bfloat16)
+
+
+def batch_to_torch(b: WindowBatch, device: torch.device) -> dict[str, torch.Tensor]:
+    return {
+        "state": torch.from_numpy(b.state).to(device),  # (B, T, 36)
+        "action": torch.from_numpy(b.action).to(device),  # (B, T, 8)
+        "tokens": torch.from_numpy(b.tokens).to(device),  # (B, T)
+        "observed": torch.from_numpy(b.observed).to(device),  # (B, T)
+        "loss_mask": torch.from_numpy(b.loss_mask).to(device),  # (B, T)
+        "object_mask": torch.from_numpy(b.object_mask).to(device),  # (B, T, J)
+        "extents": torch.from_numpy(b.extents).to(device),  # (B, J, 3)
+    }
+
+
+def _loss(
+    model: torch.nn.Module, t: dict[str, torch.Tensor], preset: TrainPreset, bf16: bool
+) -> tuple[torch.Tensor, dict[str, torch.Tensor], torch.Tensor]:
+    with autocast(t["state"].device, bf16):
+        pred_s, pred_a = model(t["state"], t["action"], t["tokens"], t["observed"])
+    loss, terms = forecast_loss(
+        pred_s, pred_a, t["state"], t["action"], t["loss_mask"], t["object_mask"], t["extents"], preset.loss
+    )
+    return loss, terms, pred_s
+
+
+@torch.no_grad()
+def evaluate(
+    model: ForecastTransformer, batches: Sequence[WindowBatch], preset: TrainPreset, bf16: bool = False
+) -> dict[str, float]:
+    """Held-out loss and end-effector average displacement error (metres) over the masked real steps."""
+    was_training = model.training
+    model.eval()
+    total: dict[str, float] = {}
+    n_steps = 0.0
+    for b in batches:
+        t = batch_to_torch(b, next(model.parameters()).device)
+        loss, terms, pred_s = _loss(model, t, preset, bf16)
+        m = t["loss_mask"]
+        k = float(m.sum())
+        err = torch.linalg.vector_norm(pred_s[..., :3] - t["state"][..., :3], dim=-1)  # (B, T)
+        vals = {"loss": float(loss), **{k_: float(v) for k_, v in terms.items()}}
+        for key, v in vals.items():
+            total[key] = total.get(key, 0.0) + v * k
+        total["ee_ade"] = total.get("ee_ade", 0.0) + float((err * m).sum())
+        n_steps += k
+    model.train(was_training)
+    return {k: v / max(n_steps, 1.0) for k, v in total.items()}
+
+
+def _distributed() -> tuple[int, int, torch.device]:
+    """(rank, world size, device); initialises the process group under torchrun."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group(backend="nccl" if torch.cuda.is_available() else "gloo")
+    rank = dist.get_rank() if dist.is_initialized() else 0
+    world = dist.get_world_size() if dist.is_initialized() else 1
+    if torch.cuda.is_available():
+        local = int(os.environ.get("LOCAL_RANK", "0"))
+        torch.cuda.set_device(local)
+        return rank, world, torch.device("cuda", local)
+    return rank, world, torch.device("cpu")
+
+
+def _any_rank(flag: bool, world: int, device: torch.device) -> bool:
+    if world == 1:
+        return flag
+    t = torch.tensor([1.0 if flag else 0.0], device=device)
+    dist.all_reduce(t, op=dist.ReduceOp.MAX)
+    return bool(t.item() > 0)
+
+
+def _fixed_windows(episodes: Sequence[Episode], preset: TrainPreset, n: int, seed: int) -> list[WindowBatch]:
+    cfg = preset.model
+    sampler = WindowSampler(
+        episodes, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens
+    )
+    rng = np.random.default_rng(seed)
+    size = min(64, n)
+    return [sampler.sample(min(size, n - i), rng) for i in range(0, n, size)]
+
+
+def split_valid(
+    train_episodes: Sequence[Episode], valid_episodes: Sequence[Episode]
+) -> tuple[list[Episode], list[Episode]]:
+    """Use the store's valid split; if it is empty, hold out every 10th training episode (at least one)."""
+    train_eps, valid_eps = list(train_episodes), list(valid_episodes)
+    if not train_eps:
+        raise DatasetError("no training episodes: the data files hold no episode in the 'train' split")
+    if not valid_eps:
+        if len(train_eps) < 2:
+            raise DatasetError("one episode and no 'valid' split: need at least 2 episodes to validate")
+        valid_eps = train_eps[9::10] or train_eps[-1:]
+        train_eps = [
+            e for i, e in enumerate(train_eps) if not (i % 10 == 9 or (len(train_eps) < 10 and i == len(train_eps) - 1))
+        ]
+    return train_eps, valid_eps
+
+
+def train(
+    preset: TrainPreset,
+    train_episodes: Sequence[Episode],
+    valid_episodes: Sequence[Episode],
+    out: str | Path,
+    *,
+    init: str | Path | None = None,
+    steps: int | None = None,
+    time_budget_s: float | None = None,
+    seed: int = 0,
+    record: dict[str, Any] | None = None,
+    progress: bool = True,
+) -> TrainResult:
+    """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
+
+    With ``init`` the model config and normalisation statistics come from that checkpoint (the fine-tuned
+    model keeps the function it starts from); otherwise from ``preset`` and the training episodes.
+    """
+    out = Path(out)
+    rank, world, device = _distributed()
+    train_eps, valid_eps = split_valid(train_episodes, valid_episodes)
+    max_steps = steps if steps is not None else preset.max_steps
+    if max_steps <= 0:
+        raise ConfigError(f"steps must be positive, got {max_steps}")
+    if time_budget_s is not None and time_budget_s <= 0:
+        raise ConfigError(f"time budget must be positive, got {time_budget_s} s")
+
+    torch.manual_seed(seed)
+    if init is not None:
+        loaded = ckpt.load_checkpoint(init)
+        model = loaded.model
+        if model.cfg.block_size < preset.window:
+            raise ConfigError(
+                f"--init model has block_size {model.cfg.block_size} < the preset's window {preset.window}"
+            )
+    else:
+        cfg = preset.model
+        stats_sampler = WindowSampler(
+            train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens
+        )
+        model = ForecastTransformer(cfg, Normalizer(**window_statistics(stats_sampler, seed=seed)))
+    cfg = model.cfg
+    model.to(device).train()
+    sampler = WindowSampler(
+        train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens
+    )
+    valid_batches = _fixed_windows(valid_eps, preset, preset.eval_windows, seed=12345)
+    opt = torch.optim.AdamW(
+        model.parameters(), lr=preset.schedule.lr(0), weight_decay=preset.weight_decay, betas=(0.9, 0.95)
+    )
+    bf16 = preset.bf16 and bf16_supported(device)
+    rng = np.random.default_rng([seed, rank])
+
+    step, elapsed_before, best, best_step, bad_evals = 0, 0.0, math.inf, -1, 0
+    history: list[dict[str, float]] = []
+    best_valid: dict[str, float] = {}
+    last_dir = out / "last"
+    if (last_dir / "train_state.json").is_file():
+        resumed = ckpt.load_checkpoint(last_dir)
+        model.load_state_dict(resumed.model.state_dict())
+        model.normalizer = resumed.model.normalizer.to(device)
+        st = ckpt.load_train_state(last_dir, opt)
+        step, elapsed_before = int(st["step"]), float(st["elapsed_s"])
+        best, best_step, bad_evals = float(st["best"]), int(st["best_step"]), int(st["bad_evals"])
+        best_valid, history = st.get("best_valid", {}), st.get("history", [])
+        rng_states = st["rng"]
+        rng.bit_generator.state = rng_states[rank % len(rng_states)]
+    ddp_model: torch.nn.Module = model
+    if world > 1:
+        ddp_model = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
+
+    def training_record(final_loss: float) -> dict[str, Any]:
+        return {
+            **(record or {}),
+            "preset": preset.name,
+            "seed": seed,
+            "steps": step,
+            "best_step": best_step,
+            "world_size": world,
+            "bf16": bf16,
+            "elapsed_s": round(elapsed_before + time.monotonic() - t0, 1),
+            "final_losses": {"train": final_loss, **{f"valid_{k}": v for k, v in best_valid.items()}},
+            "train_episodes": len(train_eps),
+            "valid_episodes": len(valid_eps),
+        }
+
+    def gather_rng() -> list[Any]:
+        states = [rng.bit_generator.state]
+        if world > 1:
+            gathered: list[Any] = [None] * world
+            dist.all_gather_object(gathered, states[0])
+            return gathered
+        return states
+
+    def save_last(final_loss: float) -> None:
+        rng_states = gather_rng()
+        if rank == 0:
+            state: dict[str, Any] = {"step": step, "elapsed_s": elapsed_before + time.monotonic() - t0, "best": best}
+            state |= {"best_step": best_step, "bad_evals": bad_evals, "best_valid": best_valid}
+            state |= {"history": history, "rng": rng_states}
+            rec = training_record(final_loss)
+            ckpt.save_checkpoint(last_dir, model, preset.rollout_past, preset.rollout_future, rec, opt, state)
+
+    writer = None
+    if rank == 0:
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(str(out / "tb"))
+    t0 = time.monotonic()
+    ema = math.nan
+    stopped_by = "steps"
+    bar: Iterator[int] | tqdm[int] = range(step, max_steps)
+    if rank == 0 and progress:
+        bar = tqdm(bar, initial=step, total=max_steps, desc=f"train {preset.name}", dynamic_ncols=True)
+    for i in bar:
+        lr = preset.schedule.lr(i)
+        for g in opt.param_groups:
+            g["lr"] = lr
+        t = batch_to_torch(sampler.sample(preset.batch_size, rng), device)
+        loss, terms, _ = _loss(ddp_model, t, preset, bf16)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), preset.grad_clip)
+        opt.step()
+        step = i + 1  # completed steps; read by training_record and save_last
+        lv = float(loss.detach())
+        ema = lv if math.isnan(ema) else 0.98 * ema + 0.02 * lv
+        if writer is not None:
+            writer.add_scalar("train/loss", lv, i)
+            writer.add_scalar("train/lr", lr, i)
+            for k, v in terms.items():
+                writer.add_scalar(f"train/{k}", float(v), i)
+        if isinstance(bar, tqdm):
+            bar.set_postfix(loss=f"{ema:.4f}", best_val=f"{best:.4f}")
+
+        done = step
+        stop = False
+        if done % preset.eval_every == 0 or done == max_steps:
+            val = evaluate(model, valid_batches, preset, bf16)
+            history.append({"step": done, "train_loss": ema, **{f"valid_{k}": v for k, v in val.items()}})
+            if writer is not None:
+                for name, value in val.items():
+                    writer.add_scalar(f"valid/{name}", value, done)
+            if val["loss"] < best:
+                best, best_step, bad_evals, best_valid = val["loss"], done, 0, val
+                if rank == 0:
+                    ckpt.save_checkpoint(
+                        out / "best", model, preset.rollout_past, preset.rollout_future, training_record(ema)
+                    )
+            else:
+                bad_evals += 1
+                if preset.patience and bad_evals >= preset.patience:
+                    stop, stopped_by = True, "early stopping"
+        over_time = time_budget_s is not None and elapsed_before + time.monotonic() - t0 >= time_budget_s
+        if _any_rank(over_time, world, device) and not stop:
+            stop, stopped_by = True, "time budget"
+        if stop or done % preset.checkpoint_every == 0 or done == max_steps:
+            save_last(ema)
+        if stop:
+            break
+    if isinstance(bar, tqdm):
+        bar.close()
+    if best_step < 0:  # no validation ran (e.g. stopped before the first): keep the current weights as best
+        best_valid = evaluate(model, valid_batches, preset, bf16)
+        best_step = step
+        if rank == 0:
+            ckpt.save_checkpoint(out / "best", model, preset.rollout_past, preset.rollout_future, training_record(ema))
+    if writer is not None:
+        writer.close()
+    if world > 1:
+        dist.barrier()
+    return TrainResult(
+        out=out,
+        steps=step,
+        best_step=best_step,
+        best_valid=best_valid,
+        final_train_loss=ema,
+        elapsed_s=elapsed_before + time.monotonic() - t0,
+        stopped_by=stopped_by,
+        history=history,
+    )
+
+
+def command_line() -> list[str]:
+    return [Path(sys.argv[0]).name, *sys.argv[1:]]

@@ -1,0 +1,113 @@
+"""Named training presets as typed objects: ``paper`` (the paper's numbers, for a GPU) and ``cpu`` (2 cores)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+from assistive_teleop.errors import ConfigError
+from assistive_teleop.model.config import ModelConfig
+from assistive_teleop.model.loss import LossConfig
+
+__all__ = ["PRESETS", "Schedule", "TrainPreset", "finetune_preset", "get_preset"]
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Learning rate ``lr_start`` decaying linearly to ``lr_end`` over ``decay_steps`` (then held)."""
+
+    lr_start: float
+    lr_end: float
+    decay_steps: int
+
+    def lr(self, step: int) -> float:
+        frac = min(max(step, 0) / max(self.decay_steps, 1), 1.0)
+        return self.lr_start + frac * (self.lr_end - self.lr_start)
+
+
+@dataclass(frozen=True)
+class TrainPreset:
+    """Everything a training run needs besides its data: model shape, windows, optimisation, bookkeeping.
+
+    ``rollout_past`` and ``rollout_future`` are the forecaster's T_p and T_f for this preset; their sum must fit
+    in the model's ``block_size`` (the index embedding).
+    """
+
+    name: str
+    model: ModelConfig
+    past_range: tuple[int, int]  # T_p ~ U(min, max)
+    rollout_past: int  # T_p at rollout
+    rollout_future: int  # T_f at rollout
+    batch_size: int
+    schedule: Schedule
+    loss: LossConfig = field(default_factory=LossConfig)
+    weight_decay: float = 0.01
+    grad_clip: float = 1.0
+    max_steps: int = 100_000
+    eval_every: int = 100  # steps between validations (and best-checkpoint updates)
+    checkpoint_every: int = 200  # steps between resumable checkpoints
+    eval_windows: int = 256  # fixed held-out windows per validation
+    patience: int = 10  # validations without improvement before early stopping; 0 disables
+    bf16: bool = True  # bf16 autocast where the CPU supports it
+
+    def __post_init__(self) -> None:
+        lo, hi = self.past_range
+        if not 1 <= lo <= hi < self.model.block_size:
+            raise ConfigError(f"preset {self.name!r}: past_range {self.past_range} must lie in [1, block_size)")
+        if self.rollout_past + self.rollout_future > self.model.block_size:
+            raise ConfigError(
+                f"preset {self.name!r}: rollout T_p + T_f = {self.rollout_past + self.rollout_future} exceeds "
+                f"block_size {self.model.block_size} (the index embedding)"
+            )
+        if self.batch_size <= 0 or self.max_steps <= 0:
+            raise ConfigError(f"preset {self.name!r}: batch_size and max_steps must be positive")
+
+    @property
+    def window(self) -> int:
+        return self.model.block_size
+
+
+PAPER = TrainPreset(
+    name="paper",
+    model=ModelConfig(n_layer=6, n_head=8, n_embd=256, block_size=400),
+    past_range=(1, 350),
+    rollout_past=250,
+    rollout_future=150,
+    batch_size=128,
+    schedule=Schedule(lr_start=1e-4, lr_end=5e-5, decay_steps=100_000),
+    max_steps=100_000,
+    eval_every=500,
+    checkpoint_every=1000,
+)
+
+CPU = TrainPreset(
+    name="cpu",
+    model=ModelConfig(n_layer=4, n_head=4, n_embd=128, block_size=200),
+    past_range=(1, 150),
+    rollout_past=120,
+    rollout_future=80,
+    batch_size=32,
+    # 3x the paper's rates: a smaller model and a few thousand steps instead of days.
+    schedule=Schedule(lr_start=3e-4, lr_end=1.5e-4, decay_steps=5_000),
+    max_steps=5_000,
+    eval_every=100,
+    checkpoint_every=200,
+    eval_windows=128,
+)
+
+PRESETS: dict[str, TrainPreset] = {"paper": PAPER, "cpu": CPU}
+
+PresetName = Literal["cpu", "paper"]
+
+
+def get_preset(name: str) -> TrainPreset:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
+    return PRESETS[name]
+
+
+def finetune_preset(preset: TrainPreset) -> TrainPreset:
+    """The fine-tuning variant of a preset: the paper's constant 5e-5 (scaled like the preset's pretraining lr)."""
+    scale = preset.schedule.lr_start / 1e-4
+    lr = 5e-5 * scale
+    return replace(preset, name=f"{preset.name}-finetune", schedule=Schedule(lr_start=lr, lr_end=lr, decay_steps=1))
