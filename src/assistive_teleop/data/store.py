@@ -46,7 +46,7 @@ import numpy as np
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.errors import DatasetError
 
-__all__ = ["FORMAT_ATTR", "FORMAT_VERSION", "VALID_EVERY", "EpisodeStore", "check_store_file", "split_of"]
+__all__ = ["FORMAT_ATTR", "FORMAT_VERSION", "VALID_EVERY", "EpisodeStore", "check_store_file", "open_hdf5", "split_of"]
 
 FORMAT_ATTR = "assistive_teleop_format"
 FORMAT_VERSION = 1
@@ -168,7 +168,7 @@ def _read_demo(g: h5py.Group, where: str) -> Episode:
         ) from e
 
 
-def _open_h5(path: Path, mode: str = "r") -> h5py.File:
+def open_hdf5(path: Path, mode: str = "r") -> h5py.File:
     """Open an HDF5 file, turning h5py's errors into a DatasetError that says what is wrong and what to do."""
     if not path.exists():
         raise DatasetError(
@@ -330,7 +330,7 @@ class EpisodeStore:
     def _open_for_append(self, env_args: dict[str, Any] | None) -> None:
         had_journal = self.journal.is_dir()
         if self.path.exists() and not had_journal:
-            with _open_h5(self.path) as f:  # refuse a foreign file before creating anything beside it
+            with open_hdf5(self.path) as f:  # refuse a foreign file before creating anything beside it
                 check_store_file(f, self.path)
         self.journal.mkdir(parents=True, exist_ok=True)
         if not self._try_lock():
@@ -360,7 +360,7 @@ class EpisodeStore:
         if not self.path.exists():
             return
         try:
-            f = _open_h5(self.path)
+            f = open_hdf5(self.path)
         except DatasetError:
             if self._journal_indices():
                 return  # unreadable, but the journal has everything: _sync_main rebuilds it
@@ -392,7 +392,7 @@ class EpisodeStore:
                 finally:
                     self.close()
             return
-        with _open_h5(self.path) as f:
+        with open_hdf5(self.path) as f:
             data = check_store_file(f, self.path)
             self._env_args = json.loads(str(data.attrs.get("env_args", "{}")))
             for index, g in _complete_demos(data).items():
@@ -403,7 +403,7 @@ class EpisodeStore:
         self._entries = {}
         for index in self._journal_indices():
             p = self._journal_file(index)
-            with _open_h5(p) as f:
+            with open_hdf5(p) as f:
                 data = check_store_file(f, p)
                 name = demo_name(index)
                 if name not in data or "num_samples" not in data[name].attrs:
@@ -437,7 +437,7 @@ class EpisodeStore:
         """Make the main file hold exactly the journal's demos: append what it lacks, or rebuild it."""
         want = set(self._entries)
         try:
-            f = _open_h5(self.path, "a")
+            f = open_hdf5(self.path, "a")
         except DatasetError:
             self._rebuild_main()
             return
@@ -469,7 +469,7 @@ class EpisodeStore:
     def _copy_into(self, data: h5py.Group, index: int) -> None:
         name = demo_name(index)
         p = self._journal_file(index)
-        with _open_h5(p) as src:
+        with open_hdf5(p) as src:
             g = src["data"][name]
             src.copy(g, data, name=name, without_attrs=True)  # attrs after, num_samples last
             dst = data[name]
@@ -524,6 +524,10 @@ class EpisodeStore:
             raise DatasetError(f"unknown mask {mask!r}; use 'train', 'valid', 'all' or None")
         return [e.name for e in self._entries.values() if mask in (None, "all") or split_of(e.index, e.success) == mask]
 
+    def lengths(self) -> list[int]:
+        """Steps per episode, in ``names()`` order (from the index; no arrays are read)."""
+        return [e.num_samples for e in self._entries.values()]
+
     @property
     def env_args(self) -> dict[str, Any]:
         return dict(self._env_args)
@@ -547,9 +551,9 @@ class EpisodeStore:
         name = demo_name(index)
         if self._from_journal:
             p = self._journal_file(index)
-            with _open_h5(p) as f:
+            with open_hdf5(p) as f:
                 return _read_demo(f["data"][name], f"{p}:{name}")
-        with _open_h5(self.path) as f:
+        with open_hdf5(self.path) as f:
             return _read_demo(f["data"][name], f"{self.path}:data/{name}")
 
     def episodes(self, mask: Mask | None = None) -> Iterator[Episode]:
@@ -558,7 +562,7 @@ class EpisodeStore:
             for name in self.names(mask):
                 yield self.read(name)
             return
-        with _open_h5(self.path) as f:
+        with open_hdf5(self.path) as f:
             for name in self.names(mask):
                 yield _read_demo(f["data"][name], f"{self.path}:data/{name}")
 
