@@ -10,6 +10,7 @@ __all__ = [
     "SimulationError",
     "SpecError",
     "TaskError",
+    "TeleopInputError",
 ]
 
 
@@ -39,3 +40,7 @@ class CheckpointError(AssistiveTeleopError, ValueError):
 
 class ConfigError(AssistiveTeleopError, ValueError):
     """A configuration value is out of range or inconsistent with another."""
+
+
+class TeleopInputError(AssistiveTeleopError, ValueError):
+    """Input from an operator (browser, device) was refused: malformed, out of range, or not theirs to give."""
