@@ -1,0 +1,126 @@
+"""The ``train`` and ``finetune`` subcommands: typed configs and the one library call each makes.
+
+Light to import (no torch) so that ``assistive-teleop --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Literal
+
+from assistive_teleop.errors import ConfigError, DatasetError
+
+if TYPE_CHECKING:
+    from assistive_teleop.data.episode import Episode
+    from assistive_teleop.train.loop import TrainResult
+
+__all__ = ["FinetuneCommand", "TrainCommand", "load_episodes", "run_finetune", "run_train"]
+
+
+@dataclass(frozen=True)
+class TrainCommand:
+    """Train the forecaster on episode stores; writes OUT/best (use this), OUT/last (resumable), OUT/tb.
+
+    Re-running the same command after an interruption resumes from OUT/last.
+    """
+
+    data: tuple[Path, ...]
+    """Episode store(s) (HDF5); their 'train' masks train, their 'valid' masks validate."""
+    out: Path
+    """Run directory."""
+    preset: Literal["cpu", "paper"] = "cpu"
+    """'cpu' trains in well under an hour on 2 cores; 'paper' is the paper's size (for a GPU)."""
+    init: Path | None = None
+    """Start from this checkpoint (its model config and normalisation are kept)."""
+    steps: int | None = None
+    """Optimiser steps (default: the preset's)."""
+    time_budget_min: float | None = None
+    """Stop after this many minutes of training (the paper compares scratch and pretrained at equal time)."""
+    seed: int = 0
+    threads: int | None = None
+    """torch CPU threads (default: torch's choice)."""
+
+
+@dataclass(frozen=True)
+class FinetuneCommand:
+    """Fine-tune a pretrained forecaster (the paper's constant 5e-5 schedule, scaled per preset)."""
+
+    init: Path
+    """The pretrained checkpoint (required)."""
+    data: tuple[Path, ...]
+    out: Path
+    preset: Literal["cpu", "paper"] = "cpu"
+    steps: int | None = None
+    time_budget_min: float | None = None
+    seed: int = 0
+    threads: int | None = None
+
+
+def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]]:
+    """(train, valid) episodes of all stores, through ``data.store.EpisodeStore``."""
+    from assistive_teleop.data.store import EpisodeStore
+
+    if not paths:
+        raise DatasetError("no data files given: pass --data F.hdf5 [F2.hdf5 ...]")
+    train_eps: list[Episode] = []
+    valid_eps: list[Episode] = []
+    for p in paths:
+        if not Path(p).is_file():
+            raise DatasetError(f"data file {p} does not exist")
+        with EpisodeStore.open(p) as store:
+            train_eps += list(store.episodes("train"))
+            valid_eps += list(store.episodes("valid"))
+    return train_eps, valid_eps
+
+
+def _seeds_by_task(episodes: list[Episode]) -> dict[str, list[int]]:
+    out: dict[str, set[int]] = {}
+    for ep in episodes:
+        out.setdefault(ep.task, set()).add(int(ep.seed))
+    return {task: sorted(seeds) for task, seeds in out.items()}
+
+
+def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
+    import torch
+
+    from assistive_teleop.train.checkpoint import file_sha256
+    from assistive_teleop.train.loop import train
+    from assistive_teleop.train.presets import finetune_preset, get_preset
+
+    if cmd.time_budget_min is not None and cmd.time_budget_min <= 0:
+        raise ConfigError(f"--time-budget-min must be positive, got {cmd.time_budget_min}")
+    if cmd.threads is not None:
+        torch.set_num_threads(cmd.threads)
+    preset = get_preset(cmd.preset)
+    if finetune:
+        preset = finetune_preset(preset)
+    train_eps, valid_eps = load_episodes(cmd.data)
+    record = {
+        "command": [Path(sys.argv[0]).name, *sys.argv[1:]],
+        "data": [{"path": str(p), "sha256": file_sha256(p)} for p in cmd.data],
+        "init": str(cmd.init) if cmd.init is not None else None,
+        # The scenes trained on, per task: evaluation refuses to test on them (eval.harness.training_seeds).
+        "data_seeds": _seeds_by_task(train_eps + valid_eps),
+    }
+    budget = None if cmd.time_budget_min is None else 60.0 * cmd.time_budget_min
+    result = train(
+        preset, train_eps, valid_eps, cmd.out, init=cmd.init, steps=cmd.steps, time_budget_s=budget,
+        seed=cmd.seed, record=record,
+    )  # fmt: skip
+    v = result.best_valid
+    print(
+        f"{result.steps} steps in {result.elapsed_s / 60:.1f} min (stopped by {result.stopped_by}); "
+        f"best at step {result.best_step}: valid loss {v.get('loss', float('nan')):.4f}, "
+        f"EE error {1000 * v.get('ee_ade', float('nan')):.1f} mm -> {cmd.out / 'best'}"
+    )
+    return result
+
+
+def run_train(cmd: TrainCommand) -> TrainResult:
+    return _run(cmd, finetune=False)
+
+
+def run_finetune(cmd: FinetuneCommand) -> TrainResult:
+    return _run(cmd, finetune=True)
