@@ -86,7 +86,11 @@ def plot_episode(ep: Episode, out: str | Path, title: str = "") -> Path:
     ax3.set_title(title or f"{ep.task} seed {ep.seed}: end-effector path")
     for k, i in enumerate(used):
         ax = fig.add_subplot(nrows, ncols, 2 * ncols + k + 1)
-        ax.plot(t, ep.state_vec[:, i], lw=1)
+        ax.plot(t, ep.state_vec[:, i], lw=1, label="state")
+        if i < spec.ACTION_DIM:  # EE pose and gripper have an action counterpart: target pose, gripper command
+            ax.plot(t, ep.action_vec[:, i], lw=0.8, ls="--", c="tab:orange", label="action")
+        if k == 0:
+            ax.legend(fontsize=6)
         ax.set_title(names[i], fontsize=8)
         ax.tick_params(labelsize=6)
     fig.supxlabel("time (s)")
