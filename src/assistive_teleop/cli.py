@@ -8,6 +8,7 @@ from typing import Annotated, Any
 import tyro
 
 from assistive_teleop.data.commands import ExportLerobotCommand, ImportRobomimicCommand, InspectCommand
+from assistive_teleop.train.command import FinetuneCommand, TrainCommand
 
 __all__ = ["main"]
 
@@ -17,6 +18,20 @@ def tasks() -> None:
     from assistive_teleop.sim import describe_tasks
 
     print(describe_tasks())
+
+
+def train(cfg: Annotated[TrainCommand, tyro.conf.OmitArgPrefixes]) -> None:
+    """Train the forecaster on episode stores (OUT/best is the checkpoint to use; re-run to resume)."""
+    from assistive_teleop.train.command import run_train
+
+    run_train(cfg)
+
+
+def finetune(cfg: Annotated[FinetuneCommand, tyro.conf.OmitArgPrefixes]) -> None:
+    """Fine-tune a pretrained forecaster (--init) on a task's episode stores."""
+    from assistive_teleop.train.command import run_finetune
+
+    run_finetune(cfg)
 
 
 def import_robomimic(cfg: Annotated[ImportRobomimicCommand, tyro.conf.OmitArgPrefixes]) -> None:
@@ -47,6 +62,8 @@ def _commands() -> dict[str, Callable[..., Any]]:
         "import-robomimic": import_robomimic,
         "export-lerobot": export_lerobot,
         "inspect": inspect,
+        "train": train,
+        "finetune": finetune,
     }
 
 

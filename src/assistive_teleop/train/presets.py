@@ -9,7 +9,7 @@ from assistive_teleop.errors import ConfigError
 from assistive_teleop.model.config import ModelConfig
 from assistive_teleop.model.loss import LossConfig
 
-__all__ = ["PRESETS", "Schedule", "TrainPreset", "finetune_preset", "get_preset"]
+__all__ = ["CPU", "PAPER", "PRESETS", "TINY", "Schedule", "TrainPreset", "finetune_preset", "get_preset"]
 
 
 @dataclass(frozen=True)
@@ -93,6 +93,21 @@ CPU = TrainPreset(
     eval_every=100,
     checkpoint_every=200,
     eval_windows=128,
+)
+
+# Seconds-long runs for tests and smoke checks; not offered on the command line.
+TINY = TrainPreset(
+    name="tiny",
+    model=ModelConfig(n_layer=2, n_head=2, n_embd=32, block_size=64),
+    past_range=(1, 48),
+    rollout_past=40,
+    rollout_future=24,
+    batch_size=8,
+    schedule=Schedule(lr_start=1e-3, lr_end=1e-3, decay_steps=1),
+    max_steps=200,
+    eval_every=10,
+    checkpoint_every=10,
+    eval_windows=16,
 )
 
 PRESETS: dict[str, TrainPreset] = {"paper": PAPER, "cpu": CPU}

@@ -1,0 +1,122 @@
+"""The forecasting transformer: no leak from future inputs, config validation, a tiny model overfits."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from assistive_teleop.data.windows import WindowSampler
+from assistive_teleop.errors import CheckpointError, ConfigError
+from assistive_teleop.model import ForecastTransformer, LossConfig, ModelConfig, forecast_loss
+from assistive_teleop.train.loop import batch_to_torch
+from assistive_teleop.train.synthetic import synthetic_episodes
+
+TINY = ModelConfig(n_layer=2, n_head=2, n_embd=32, block_size=64)
+
+
+def _inputs(B: int = 2, T: int = 50, past: int = 20, seed: int = 0) -> tuple[torch.Tensor, ...]:
+    g = torch.Generator().manual_seed(seed)
+    state = torch.randn(B, T, 36, generator=g)
+    action = torch.randn(B, T, 8, generator=g)
+    tokens = torch.randint(0, 1024, (B, T), generator=g)
+    observed = torch.arange(T)[None].expand(B, T) < past
+    return state, action, tokens, observed
+
+
+@pytest.mark.parametrize("causal", [True, False])
+def test_masked_future_inputs_cannot_leak(causal: bool) -> None:
+    torch.manual_seed(0)
+    model = ForecastTransformer(replace(TINY, causal=causal)).eval()
+    state, action, tokens, observed = _inputs()
+    out = model(state, action, tokens, observed)
+    future = ~observed
+    s2, a2, t2 = state.clone(), action.clone(), tokens.clone()
+    s2[future] = torch.randn_like(s2[future]) * 100
+    a2[future] = torch.randn_like(a2[future]) * 100
+    t2[future] = 7
+    out2 = model(s2, a2, t2, observed)
+    assert torch.equal(out[0], out2[0]) and torch.equal(out[1], out2[1])
+    # Observing one more step does change the forecast (the test above could not pass vacuously).
+    out3 = model(s2, a2, t2, observed | (torch.arange(50) == 20))
+    assert not torch.allclose(out[0][:, 21:], out3[0][:, 21:])
+
+
+def test_causal_predictions_before_a_step_ignore_inputs_after_it() -> None:
+    torch.manual_seed(0)
+    model = ForecastTransformer(TINY).eval()
+    state, action, tokens, observed = _inputs(past=40)
+    out = model(state, action, tokens, observed)[0]
+    s2 = state.clone()
+    s2[:, 30:] += 1.0
+    out2 = model(s2, action, tokens, observed)[0]
+    assert torch.equal(out[:, :30], out2[:, :30])
+    assert not torch.allclose(out[:, 30:40], out2[:, 30:40])
+
+
+def test_index_embedding_tells_masked_steps_apart() -> None:
+    torch.manual_seed(0)
+    state, action, tokens, observed = _inputs()
+    with_idx = ForecastTransformer(TINY).eval()(state, action, tokens, observed)[0]
+    no_idx = ForecastTransformer(replace(TINY, use_index_embedding=False, causal=False)).eval()
+    out = no_idx(state, action, tokens, observed)[0]
+    # Bidirectional and without the index embedding, identical zero inputs give identical outputs.
+    assert torch.allclose(out[:, 30], out[:, 40])
+    assert not torch.allclose(with_idx[:, 30], with_idx[:, 40])
+
+
+def test_window_longer_than_block_size_is_refused() -> None:
+    model = ForecastTransformer(TINY)
+    with pytest.raises(ConfigError, match="block_size 64"):
+        model(*_inputs(T=65))
+
+
+def test_config_is_validated_and_round_trips() -> None:
+    with pytest.raises(ConfigError, match="not divisible by n_head"):
+        ModelConfig(n_embd=100, n_head=8)
+    with pytest.raises(ConfigError, match="n_layer must be positive"):
+        ModelConfig(n_layer=0)
+    assert ModelConfig.from_dict(TINY.to_dict()) == TINY
+    d = TINY.to_dict()
+    del d["n_head"]
+    with pytest.raises(CheckpointError, match="n_head"):
+        ModelConfig.from_dict(d)
+
+
+def test_paper_size_parameter_count_and_shapes() -> None:
+    model = ForecastTransformer(ModelConfig())
+    # 6 blocks of 12 d^2 + embeddings/decoders; the paper does not state a count, this pins ours.
+    assert 4.5e6 < model.num_params() < 5.5e6
+    s, a = model(*_inputs(B=1, T=400, past=250))
+    assert s.shape == (1, 400, 36) and a.shape == (1, 400, 8)
+
+
+def test_tiny_model_overfits_a_handful_of_windows() -> None:
+    torch.manual_seed(0)
+    eps = synthetic_episodes(4)
+    sampler = WindowSampler(eps, 64, (8, 48), TINY.position_resolution, TINY.num_position_tokens)
+    batch = batch_to_torch(sampler.sample(6, np.random.default_rng(0)), torch.device("cpu"))
+    from assistive_teleop.data.windows import window_statistics
+    from assistive_teleop.model import Normalizer
+
+    model = ForecastTransformer(TINY, Normalizer(**window_statistics(sampler, 64)))
+    opt = torch.optim.AdamW(model.parameters(), lr=5e-3)
+    cfg = LossConfig()
+
+    def loss_now() -> torch.Tensor:
+        s, a = model(batch["state"], batch["action"], batch["tokens"], batch["observed"])
+        loss, _ = forecast_loss(
+            s, a, batch["state"], batch["action"], batch["loss_mask"], batch["object_mask"], batch["extents"], cfg
+        )
+        return loss
+
+    first = float(loss_now().detach())
+    for _ in range(150):
+        opt.zero_grad()
+        loss = loss_now()
+        loss.backward()
+        opt.step()
+    last = float(loss_now().detach())
+    assert last < 0.1 * first, (first, last)

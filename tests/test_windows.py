@@ -1,0 +1,88 @@
+"""The T_s window sampler: window frame, padding masks, T_p range, tokens from the episode start, statistics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from assistive_teleop import geometry, spec
+from assistive_teleop.data.windows import (
+    WindowSampler,
+    episode_travel,
+    from_window_frame,
+    to_window_frame,
+    window_statistics,
+)
+from assistive_teleop.errors import ConfigError, DatasetError
+from assistive_teleop.train.synthetic import synthetic_episode, synthetic_episodes
+
+RES, NTOK = 0.05, 1024
+
+
+def test_window_frame_round_trip_and_reference_is_identity() -> None:
+    ep = synthetic_episode(0)
+    ref = ep.state_vec[30, spec.STATE_EE_POSE]
+    s, a = to_window_frame(ep.state_vec[:50], ep.action_vec[:50], ref)
+    np.testing.assert_allclose(s[30, spec.STATE_EE_POSE], [0, 0, 0, 0, 0, 0, 1], atol=1e-12)
+    np.testing.assert_array_equal(s[:, 7:], ep.state_vec[:50, 7:])  # gripper and EE-relative objects unchanged
+    s2, a2 = from_window_frame(s, a, ref)
+    np.testing.assert_allclose(s2[:, :3], ep.state_vec[:50, :3], atol=1e-12)
+    np.testing.assert_allclose(
+        geometry.box_corners(a2[:, :7], spec.EE_BOX_EXTENTS),
+        geometry.box_corners(ep.action_vec[:50, :7], spec.EE_BOX_EXTENTS),
+        atol=1e-12,
+    )
+
+
+def test_windows_of_long_episodes_respect_past_range_and_have_future_steps() -> None:
+    sampler = WindowSampler(synthetic_episodes(5), 100, (10, 60), RES, NTOK)
+    b = sampler.sample(64, np.random.default_rng(0))
+    assert b.state.shape == (64, 100, spec.STATE_DIM) and b.action.shape == (64, 100, spec.ACTION_DIM)
+    assert np.all((b.past_len >= 10) & (b.past_len <= 60))
+    np.testing.assert_array_equal(b.observed.sum(1), b.past_len)
+    assert np.all(b.valid)  # every synthetic episode is longer than 100 steps
+    assert np.all(b.loss_mask.sum(1) == 100 - b.past_len)
+    # The last observed step is the window frame's origin.
+    last = b.state[np.arange(64), b.past_len - 1, :7]
+    np.testing.assert_allclose(last, np.tile([0, 0, 0, 0, 0, 0, 1], (64, 1)), atol=1e-6)
+
+
+def test_short_episodes_are_padded_and_padding_never_counts() -> None:
+    ep = synthetic_episode(1)
+    n = len(ep)
+    sampler = WindowSampler([ep], n + 50, (1, n + 40), RES, NTOK)
+    b = sampler.sample(32, np.random.default_rng(1))
+    np.testing.assert_array_equal(b.valid.sum(1), np.full(32, n))
+    assert not np.any(b.loss_mask[:, n:])
+    assert np.all(b.past_len <= n - 1)  # at least one real future step
+    assert np.all(b.state[:, n:] == 0) and not np.any(b.object_mask[:, n:])
+
+
+def test_tokens_count_travel_from_the_episode_start() -> None:
+    ep = synthetic_episode(2)
+    sampler = WindowSampler([ep], 50, (5, 40), RES, NTOK)
+    b = sampler.make(np.array([0]), np.array([100]), np.array([20]))
+    travel = episode_travel(ep.state_vec[:, :7])
+    np.testing.assert_array_equal(b.tokens[0], geometry.position_tokens(travel[100:150], RES, NTOK))
+    assert b.tokens[0, 0] > 0  # not restarted at the window's start
+
+
+def test_bad_data_and_bad_ranges_raise_project_errors() -> None:
+    short = synthetic_episode(3)
+    one_step = type(short)(**{**short.__dict__, **{k: getattr(short, k)[:1] for k in (
+        "state_vec", "action_vec", "object_mask", "action_mode", "sim_states", "env_actions")}})  # fmt: skip
+    with pytest.raises(DatasetError, match="no usable episodes"):
+        WindowSampler([one_step], 50, (1, 40), RES, NTOK)
+    with pytest.raises(ConfigError, match="past_range"):
+        WindowSampler([short], 50, (1, 50), RES, NTOK)
+
+
+def test_statistics_are_finite_positive_and_ignore_empty_slots() -> None:
+    sampler = WindowSampler(synthetic_episodes(4), 100, (1, 80), RES, NTOK)
+    st = window_statistics(sampler, 128)
+    assert all(np.all(np.isfinite(v)) for v in st.values())
+    assert np.all(st["state_std"] > 0) and np.all(st["action_std"] > 0)
+    empty = spec.object_slice(3)
+    np.testing.assert_array_equal(st["state_mean"][empty], 0.0)
+    np.testing.assert_array_equal(st["state_std"][empty], 1.0)
+    assert st["state_std"][0] > 0.01  # the EE moves in the window frame
