@@ -281,6 +281,7 @@ class EpisodeStore:
         self.mode = mode
         self.journal = self.path.with_name(self.path.name + ".journal")
         self._lock_fd: int | None = None
+        self._main_synced = False  # the main file holds exactly the journal's demos (checked or rebuilt)
         self._entries: dict[int, _Entry] = {}
         self._env_args: dict[str, Any] = {}
         self._from_journal = False
@@ -442,18 +443,14 @@ class EpisodeStore:
             self._rebuild_main()
             return
         try:
-            try:
-                data = check_store_file(f, self.path)
-            except DatasetError:
-                f.close()
-                self._rebuild_main()
-                return
+            data = check_store_file(f, self.path)  # a foreign file at our path is refused, never overwritten
             complete = _complete_demos(data)
             if set(complete) - want:
                 return  # demos the journal lacks (files removed by hand): never drop them; 'a' mode adopts them
             missing = sorted(want - set(complete))
             stale = [k for k in data if _DEMO_RE.match(k) and _demo_index(k) not in complete]
             if not missing and not stale and int(data.attrs.get("num_demos", -1)) == len(want):
+                self._main_synced = True
                 return
             for k in stale:  # half-written groups of a killed append
                 del data[k]
@@ -465,6 +462,7 @@ class EpisodeStore:
             if f.id.valid:
                 f.close()
         _fsync_file(self.path)
+        self._main_synced = True
 
     def _copy_into(self, data: h5py.Group, index: int) -> None:
         name = demo_name(index)
@@ -488,6 +486,7 @@ class EpisodeStore:
                 self._copy_into(data, index)
             self._write_index(data, f)
         self._commit_journal_file(tmp, self.path)
+        self._main_synced = True
 
     # ---- writing -------------------------------------------------------------------------------------------
 
@@ -507,11 +506,24 @@ class EpisodeStore:
             entry = _entry_of(index, data[name])
         self._commit_journal_file(tmp, final)
         self._entries[index] = entry
-        if self.path.exists():
-            self._sync_main()
-        else:
-            self._rebuild_main()
+        if self._main_synced:
+            try:
+                self._append_to_main(index)
+                return name
+            except (OSError, KeyError, ValueError, DatasetError):  # the main file is odd: full check / rebuild
+                self._main_synced = False
+        self._sync_main()
         return name
+
+    def _append_to_main(self, index: int) -> None:
+        """Fast path of an append to a main file known to be in step with the journal: copy one demo in."""
+        with open_hdf5(self.path, "a") as f:
+            data = check_store_file(f, self.path)
+            if demo_name(index) in data:  # a half-written group of an earlier, killed append
+                del data[demo_name(index)]
+            self._copy_into(data, index)
+            self._write_index(data, f)
+        _fsync_file(self.path)
 
     # ---- reading -------------------------------------------------------------------------------------------
 
