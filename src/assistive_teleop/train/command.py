@@ -5,8 +5,9 @@ Light to import (no torch) so that ``assistive-teleop --help`` stays fast.
 
 from __future__ import annotations
 
+import shlex
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
@@ -82,6 +83,18 @@ def _seeds_by_task(episodes: list[Episode]) -> dict[str, list[int]]:
     return {task: sorted(seeds) for task, seeds in out.items()}
 
 
+def _command_line(cmd: TrainCommand | FinetuneCommand, name: str) -> str:
+    """The canonical command that reproduces this run (argv may be a test runner's or torchrun's)."""
+    parts = ["assistive-teleop", name]
+    for f in fields(cmd):
+        v = getattr(cmd, f.name)
+        if v is None:
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        parts += [flag, *map(str, v)] if isinstance(v, tuple) else [flag, str(v)]
+    return shlex.join(parts)
+
+
 def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
     import torch
 
@@ -98,7 +111,8 @@ def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
         preset = finetune_preset(preset)
     train_eps, valid_eps = load_episodes(cmd.data)
     record = {
-        "command": [Path(sys.argv[0]).name, *sys.argv[1:]],
+        "command": _command_line(cmd, "finetune" if finetune else "train"),
+        "argv": sys.argv,
         "data": [{"path": str(p), "sha256": file_sha256(p)} for p in cmd.data],
         "init": str(cmd.init) if cmd.init is not None else None,
         # The scenes trained on, per task: evaluation refuses to test on them (eval.harness.training_seeds).

@@ -50,6 +50,7 @@ class TrainResult:
     elapsed_s: float
     stopped_by: str  # "steps" | "time budget" | "early stopping"
     history: list[dict[str, float]] = field(default_factory=list)
+    model: ForecastTransformer | None = None  # the final (not the best) weights, as this process holds them
 
 
 def bf16_supported(device: torch.device) -> bool:
@@ -345,6 +346,7 @@ def train(
         elapsed_s=elapsed_before + time.monotonic() - t0,
         stopped_by=stopped_by,
         history=history,
+        model=model,
     )
 
 

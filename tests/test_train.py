@@ -1,0 +1,161 @@
+"""Training: checkpoints (save -> load, bad ones), resume after interruption, time budget, DDP, the CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import torch
+import torch.distributed as dist
+import torch.multiprocessing as mp
+from safetensors.torch import load_file, save_file
+
+from assistive_teleop.errors import CheckpointError, DatasetError
+from assistive_teleop.model import ForecastTransformer, Normalizer
+from assistive_teleop.train.checkpoint import load_checkpoint, save_checkpoint
+from assistive_teleop.train.loop import train
+from assistive_teleop.train.presets import TINY
+from assistive_teleop.train.synthetic import synthetic_episodes
+
+EPISODES = synthetic_episodes(6)
+TRAIN, VALID = EPISODES[:5], EPISODES[5:]
+
+
+def _inputs(T: int = 40) -> tuple[torch.Tensor, ...]:
+    g = torch.Generator().manual_seed(0)
+    observed = torch.arange(T)[None] < 25
+    return torch.randn(1, T, 36, generator=g), torch.randn(1, T, 8, generator=g), torch.zeros(1, T).long(), observed
+
+
+def _saved_model(tmp_path: Path) -> tuple[ForecastTransformer, Path]:
+    torch.manual_seed(0)
+    norm = Normalizer(state_mean=torch.rand(36).numpy(), state_std=1 + torch.rand(36).numpy())
+    model = ForecastTransformer(TINY.model, norm).eval()
+    path = save_checkpoint(tmp_path / "ck", model, 40, 24, {"seed": 0})
+    return model, path
+
+
+def test_save_then_load_gives_identical_outputs(tmp_path: Path) -> None:
+    model, path = _saved_model(tmp_path)
+    ck = load_checkpoint(path)
+    a, b = model(*_inputs()), ck.model(*_inputs())
+    assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
+    assert (ck.rollout_past, ck.rollout_future) == (40, 24)
+    assert not any(p.suffix == ".pkl" or p.suffix == ".pt" for p in path.iterdir())
+
+
+def test_bad_checkpoints_raise_checkpoint_errors_naming_the_problem(tmp_path: Path) -> None:
+    _, path = _saved_model(tmp_path)
+    cfg_file = path / "config.json"
+    good = json.loads(cfg_file.read_text())
+
+    with pytest.raises(CheckpointError, match="not a forecaster checkpoint"):
+        load_checkpoint(tmp_path / "nowhere")
+
+    bad = json.loads(json.dumps(good))
+    del bad["model"]["n_layer"]
+    cfg_file.write_text(json.dumps(bad))
+    with pytest.raises(CheckpointError, match="n_layer"):
+        load_checkpoint(path)
+
+    bad = json.loads(json.dumps(good))
+    del bad["normalization"]["state_std"]
+    cfg_file.write_text(json.dumps(bad))
+    with pytest.raises(CheckpointError, match="state_std"):
+        load_checkpoint(path)
+
+    bad = json.loads(json.dumps(good))
+    bad["model"]["n_embd"] = 64
+    cfg_file.write_text(json.dumps(bad))
+    with pytest.raises(CheckpointError, match=r"tensor '.*' has shape"):
+        load_checkpoint(path)
+
+    cfg_file.write_text("{not json")
+    with pytest.raises(CheckpointError, match="not valid JSON"):
+        load_checkpoint(path)
+
+    cfg_file.write_text(json.dumps(good))
+    weights = load_file(str(path / "model.safetensors"))
+    del weights["state_head.bias"]
+    save_file(weights, str(path / "model.safetensors"))
+    with pytest.raises(CheckpointError, match=r"state_head\.bias"):
+        load_checkpoint(path)
+
+
+def test_resume_after_interruption_matches_an_uninterrupted_run(tmp_path: Path) -> None:
+    preset = replace(TINY, eval_every=5, checkpoint_every=5)
+    whole = train(preset, TRAIN, VALID, tmp_path / "whole", steps=10, progress=False)
+    train(preset, TRAIN, VALID, tmp_path / "split", steps=5, progress=False)  # "killed" after 5 steps
+    resumed = train(preset, TRAIN, VALID, tmp_path / "split", steps=10, progress=False)
+    assert whole.steps == resumed.steps == 10
+    a = load_file(str(tmp_path / "whole" / "last" / "model.safetensors"))
+    b = load_file(str(tmp_path / "split" / "last" / "model.safetensors"))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    rec = json.loads((tmp_path / "split" / "best" / "config.json").read_text())["training"]
+    assert rec["seed"] == 0 and "final_losses" in rec and rec["steps"] >= 5
+
+
+def test_time_budget_stops_training(tmp_path: Path) -> None:
+    r = train(TINY, TRAIN, VALID, tmp_path / "run", steps=100_000, time_budget_s=1.0, progress=False)
+    assert r.stopped_by == "time budget" and r.steps < 100_000
+    assert (tmp_path / "run" / "best" / "model.safetensors").is_file()
+
+
+def _ddp_worker(rank: int, port: int, out: str) -> None:
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), RANK=str(rank), WORLD_SIZE="2")
+    torch.set_num_threads(1)
+    preset = replace(TINY, eval_every=4, checkpoint_every=4)
+    r = train(preset, TRAIN, VALID, Path(out) / "run", steps=8, seed=3, progress=False)
+    assert r.model is not None and r.steps == 8
+    # Each rank dumps the weights it holds in memory after training.
+    weights = {k: v.detach().contiguous() for k, v in r.model.state_dict().items()}
+    save_file(weights, str(Path(out) / f"rank{rank}.safetensors"))
+    dist.destroy_process_group()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.slow
+def test_ddp_two_gloo_processes_end_with_equal_weights(tmp_path: Path) -> None:
+    mp.spawn(_ddp_worker, args=(_free_port(), str(tmp_path)), nprocs=2, join=True)
+    run = json.loads((tmp_path / "run" / "last" / "config.json").read_text())["training"]
+    assert run["world_size"] == 2
+    a = load_file(str(tmp_path / "rank0.safetensors"))
+    b = load_file(str(tmp_path / "rank1.safetensors"))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    # ... and they trained: the weights moved away from the checkpoint's initialisation at step 0.
+    single = train(replace(TINY, eval_every=4, checkpoint_every=4), TRAIN, VALID, tmp_path / "one", steps=8, seed=3,
+                   progress=False)  # fmt: skip
+    assert single.model is not None
+    assert any(not torch.equal(a[k], single.model.state_dict()[k]) for k in a)  # ranks saw different windows
+
+
+def test_train_and_finetune_commands_read_stores_and_record_their_data(tmp_path: Path) -> None:
+    from assistive_teleop.cli import main
+    from assistive_teleop.data.store import EpisodeStore
+    from assistive_teleop.train.checkpoint import file_sha256
+
+    store = tmp_path / "demos.hdf5"
+    with EpisodeStore.open(store, "a") as st:
+        for ep in synthetic_episodes(11, seed=5):
+            st.append(ep)
+    out = tmp_path / "run"
+    main(["train", "--preset", "cpu", "--data", str(store), "--out", str(out), "--steps", "2", "--threads", "1"])
+    rec = json.loads((out / "best" / "config.json").read_text())["training"]
+    assert rec["data"] == [{"path": str(store), "sha256": file_sha256(store)}]
+    assert rec["valid_episodes"] == 1 and rec["train_episodes"] == 10  # demo 9 is the store's 'valid' split
+    assert rec["steps"] == 2 and rec["command"].startswith("assistive-teleop train --data")
+    ft = tmp_path / "ft"
+    main(["finetune", "--init", str(out / "best"), "--data", str(store), "--out", str(ft), "--steps", "1"])
+    rec = json.loads((ft / "best" / "config.json").read_text())["training"]
+    assert rec["preset"] == "cpu-finetune" and rec["init"] == str(out / "best")
+    with pytest.raises(DatasetError, match="does not exist"):
+        main(["train", "--data", str(tmp_path / "missing.hdf5"), "--out", str(tmp_path / "x")])
