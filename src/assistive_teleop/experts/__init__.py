@@ -10,9 +10,11 @@ __all__ = ["EpisodeRecorder", "ScriptedExpert", "make_expert", "run_expert_episo
 
 
 def _registry() -> dict[str, type[ScriptedExpert]]:
+    from assistive_teleop.experts.nut_round import NutRoundExpert
+    from assistive_teleop.experts.pick_place import PickPlaceExpert
     from assistive_teleop.experts.stack import StackExpert
 
-    return {"stack": StackExpert}
+    return {"pick_place": PickPlaceExpert, "stack": StackExpert, "nut_round": NutRoundExpert}
 
 
 def make_expert(task_name: str, seed: int) -> ScriptedExpert:

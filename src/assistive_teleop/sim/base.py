@@ -122,8 +122,20 @@ class Task(ABC):
             raise SimulationError(f"gripper of {self.robot} has {len(joints)} finger joints; expected two")
         ids = [model.joint_name2id(j) for j in joints[:2]]
         qpos_idx = np.array([model.jnt_qposadr[i] for i in ids])
-        (lo0, hi0), (lo1, hi1) = model.jnt_range[ids[0]], model.jnt_range[ids[1]]
+        (lo0, hi0), (lo1, hi1) = (self._driven_range(i) for i in ids)
         return qpos_idx, (float(lo0 - hi1), float(hi0 - lo1))  # (closed, open) finger separation
+
+    def _driven_range(self, joint_id: int) -> tuple[float, float]:
+        # The reachable finger range is the joint range cut by its position servo's control range: Sawyer's
+        # Rethink fingers have joint limits wider than their servos reach, so "open" would never read 0.
+        model = self.env.sim.model
+        lo, hi = (float(v) for v in model.jnt_range[joint_id])
+        for a in range(model.nu):
+            is_joint = model.actuator_trntype[a] == 0  # mjTRN_JOINT
+            if is_joint and model.actuator_trnid[a, 0] == joint_id and model.actuator_ctrllimited[a]:
+                clo, chi = (float(v) for v in model.actuator_ctrlrange[a])
+                lo, hi = max(lo, clo), min(hi, chi)
+        return lo, hi
 
     # ---- the interface --------------------------------------------------------------------------------------
 
@@ -253,6 +265,8 @@ class Task(ABC):
 
 def _mat_to_quat(mat: FloatArray) -> FloatArray:
     """Rotation matrix (3, 3) to a canonical xyzw quaternion."""
-    from scipy.spatial.transform import Rotation
+    import mujoco  # one C call; scipy's Rotation costs more than the rest of observe() per step
 
-    return geo.quat_canonical(Rotation.from_matrix(mat).as_quat())
+    q_wxyz = np.empty(4)
+    mujoco.mju_mat2Quat(q_wxyz, np.ascontiguousarray(mat, dtype=np.float64).ravel())
+    return geo.quat_canonical(np.roll(q_wxyz, -1))
