@@ -318,3 +318,17 @@ def test_export_a_split_and_refuse_to_overwrite(store_path: Path, tmp_path: Path
         export_lerobot(store_path, out)
     assert export_lerobot(store_path, out, overwrite=True)["episodes"] == 3
     assert set(feature_spec()) >= {"observation.state", "action", INTERVENTION_KEY}
+
+
+def test_cli_import_robomimic(
+    robosuite_demo: dict[str, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from assistive_teleop.cli import main
+
+    out = tmp_path / "cli.hdf5"
+    main(["import-robomimic", str(robosuite_demo["path"]), "--out", str(out), "--limit", "1"])
+    printed = capsys.readouterr().out
+    report = json.loads(printed[printed.index("{") : printed.rindex("}") + 1])
+    assert (report["episodes"], report["task"], report["frames"]) == (1, "stack", 24)
+    with EpisodeStore.open(out) as store:
+        assert len(store) == 1 and store.read(0).attrs["source_demo"] == "demo_1"
