@@ -7,6 +7,7 @@ from typing import Annotated, Any
 
 import tyro
 
+from assistive_teleop.collect import CollectConfig
 from assistive_teleop.data.commands import ExportLerobotCommand, ImportRobomimicCommand, InspectCommand
 from assistive_teleop.train.command import FinetuneCommand, TrainCommand
 
@@ -18,6 +19,15 @@ def tasks() -> None:
     from assistive_teleop.sim import describe_tasks
 
     print(describe_tasks())
+
+
+def collect(cfg: Annotated[CollectConfig, tyro.conf.OmitArgPrefixes]) -> None:
+    """Run a task's scripted expert on seeds SEED..SEED+EPISODES-1 into an episode store (re-run to resume)."""
+    import json
+
+    from assistive_teleop.collect import collect as run_collect
+
+    print(json.dumps(run_collect(cfg), indent=2))
 
 
 def train(cfg: Annotated[TrainCommand, tyro.conf.OmitArgPrefixes]) -> None:
@@ -59,6 +69,7 @@ def _commands() -> dict[str, Callable[..., Any]]:
     # Imports stay inside so that `assistive-teleop --help` does not load torch and robosuite.
     return {
         "tasks": tasks,
+        "collect": collect,
         "import-robomimic": import_robomimic,
         "export-lerobot": export_lerobot,
         "inspect": inspect,

@@ -1,0 +1,214 @@
+"""The ``collect`` command: run a task's scripted expert on seeds S..S+N-1 in W processes into an episode store.
+
+Each worker process builds one task environment and runs whole episodes; the parent receives them in seed
+order and appends them to the store, so the store's order does not depend on W. Failed episodes are kept
+(the store leaves them out of the train and valid masks) or dropped with ``drop_failed``. Re-running with the
+same ``out`` skips the seeds already stored, so an interrupted collection resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import shlex
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from assistive_teleop.errors import ConfigError
+
+__all__ = ["CollectConfig", "collect"]
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """Collect scripted-expert demonstrations of one task into an episode store."""
+
+    task: str
+    """Task name (see ``assistive-teleop tasks``)."""
+    episodes: int
+    """Number of episodes, on seeds SEED .. SEED+EPISODES-1."""
+    seed: int
+    """First scene seed."""
+    out: Path
+    """Episode store (HDF5) to write; appended to, and seeds already in it are skipped."""
+    robot: str = "Panda"
+    """Robot arm (pick_place also supports Sawyer)."""
+    workers: int = 1
+    """Worker processes, each with its own simulator."""
+    summary_json: Path | None = None
+    """Where to write the summary (task, robot, episodes, successes, success_rate, mean_steps, ...)."""
+    drop_failed: bool = False
+    """Do not store failed episodes at all (by default they are stored outside the train/valid masks)."""
+    max_steps: int | None = None
+    """Cut episodes at this many steps (default: the task's horizon)."""
+    progress: bool = True
+    """Show a progress bar."""
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise ConfigError(f"episodes must be at least 1, got {self.episodes}")
+        if self.workers < 1:
+            raise ConfigError(f"workers must be at least 1, got {self.workers}")
+        if self.seed < 0:
+            raise ConfigError(f"seed must be >= 0 (numpy seeds are non-negative), got {self.seed}")
+        if self.max_steps is not None and self.max_steps < 1:
+            raise ConfigError(f"max_steps must be at least 1, got {self.max_steps}")
+
+    def command(self) -> str:
+        """The command line that reproduces this collection."""
+        args = [
+            "assistive-teleop", "collect", "--task", self.task, "--episodes", str(self.episodes),
+            "--seed", str(self.seed), "--out", str(self.out), "--robot", self.robot, "--workers", str(self.workers),
+        ]  # fmt: skip
+        if self.summary_json is not None:
+            args += ["--summary-json", str(self.summary_json)]
+        if self.drop_failed:
+            args.append("--drop-failed")
+        if self.max_steps is not None:
+            args += ["--max-steps", str(self.max_steps)]
+        return shlex.join(args)
+
+
+# ---- worker side: one task environment per process -----------------------------------------------------------
+
+# The worker process's task, set by the pool initializer: process-local by construction (each worker has its own).
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(task: str, robot: str, first_seed: int) -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from assistive_teleop.sim import make_task
+
+    _WORKER["task"] = make_task(task, first_seed, robot=robot)
+
+
+def _run_seed(args: tuple[int, int | None]) -> Any:
+    from assistive_teleop.experts import make_expert, run_expert_episode
+
+    seed, max_steps = args
+    task = _WORKER["task"]
+    t0 = time.perf_counter()
+    episode = run_expert_episode(task, make_expert(task.name, seed), seed, max_steps=max_steps)
+    episode.attrs["wall_seconds"] = round(time.perf_counter() - t0, 3)
+    return episode
+
+
+def _episodes(cfg: CollectConfig, seeds: list[int]) -> Iterator[Any]:
+    """Episodes of ``seeds`` in seed order, computed in ``cfg.workers`` processes (or in this one for W=1)."""
+    if not seeds:
+        return
+    jobs = [(s, cfg.max_steps) for s in seeds]
+    if cfg.workers == 1:
+        _init_worker(cfg.task, cfg.robot, seeds[0])
+        try:
+            yield from map(_run_seed, jobs)
+        finally:
+            _WORKER.pop("task").close()
+        return
+    # forkserver: workers start from a clean interpreter (no inherited simulator or locks), cheaper than spawn.
+    ctx = mp.get_context("forkserver")
+    with ctx.Pool(min(cfg.workers, len(seeds)), _init_worker, (cfg.task, cfg.robot, seeds[0])) as pool:
+        yield from pool.imap(_run_seed, jobs)
+
+
+# ---- parent side ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Row:
+    seed: int
+    success: bool
+    steps: int
+    wall_seconds: float | None
+
+
+def _stored_rows(store: Any, cfg: CollectConfig) -> dict[int, _Row]:
+    """The seeds of ``cfg``'s range already in the store (for resuming); refuses a store of another task."""
+    wanted = range(cfg.seed, cfg.seed + cfg.episodes)
+    rows: dict[int, _Row] = {}
+    for name in store.names():
+        ep = store.read(name)
+        if (ep.task, ep.robot) != (cfg.task, cfg.robot):
+            raise ConfigError(
+                f"{cfg.out} already holds {ep.task}/{ep.robot} episodes ({name}); collect {cfg.task}/{cfg.robot} "
+                "into another --out"
+            )
+        if ep.seed in wanted:
+            rows[ep.seed] = _Row(ep.seed, ep.success, len(ep), ep.attrs.get("wall_seconds"))
+    return rows
+
+
+def _summary(cfg: CollectConfig, rows: list[_Row], dropped: int, resumed: int) -> dict[str, Any]:
+    n = len(rows)
+    successes = sum(r.success for r in rows)
+    walls = [r.wall_seconds for r in rows if r.wall_seconds is not None]
+    from assistive_teleop.sim import CONTROL_FREQ
+
+    return {
+        "task": cfg.task,
+        "robot": cfg.robot,
+        "episodes": n,
+        "successes": successes,
+        "success_rate": successes / n,
+        "mean_steps": sum(r.steps for r in rows) / n,
+        "mean_seconds": sum(r.steps for r in rows) / n / CONTROL_FREQ,  # demonstration time at 20 Hz
+        "mean_wall_seconds": sum(walls) / len(walls) if walls else None,  # compute time per episode
+        "seeds": [cfg.seed, cfg.seed + cfg.episodes - 1],
+        "failed_seeds": [r.seed for r in rows if not r.success],
+        "dropped": dropped,
+        "resumed": resumed,
+        "store": str(cfg.out),
+        "workers": cfg.workers,
+        "command": cfg.command(),
+    }
+
+
+def collect(cfg: CollectConfig) -> dict[str, Any]:
+    """Run the collection ``cfg`` describes; returns (and writes to ``cfg.summary_json``) its summary."""
+    from tqdm import tqdm
+
+    from assistive_teleop.data.store import EpisodeStore
+    from assistive_teleop.experts import make_expert
+    from assistive_teleop.sim import task_class
+
+    cls = task_class(cfg.task)  # unknown task or robot: fail before any process starts
+    if cfg.robot not in cls.robots_supported:
+        raise ConfigError(f"task {cfg.task!r} supports robots {cls.robots_supported}, not {cfg.robot!r}")
+    make_expert(cfg.task, 0)
+    cfg.out.parent.mkdir(parents=True, exist_ok=True)
+    env_args = None if cfg.out.exists() else _env_args(cfg)
+    with EpisodeStore.open(cfg.out, mode="a", env_args=env_args) as store:
+        done = _stored_rows(store, cfg)
+        todo = [s for s in range(cfg.seed, cfg.seed + cfg.episodes) if s not in done]
+        rows = dict(done)
+        dropped = 0
+        bar = tqdm(
+            total=cfg.episodes, initial=len(done), desc=f"collect {cfg.task}/{cfg.robot}", disable=not cfg.progress
+        )
+        with bar:
+            for ep in _episodes(cfg, todo):
+                if ep.success or not cfg.drop_failed:
+                    store.append(ep)
+                else:
+                    dropped += 1
+                rows[ep.seed] = _Row(ep.seed, ep.success, len(ep), ep.attrs.get("wall_seconds"))
+                ok = sum(r.success for r in rows.values())
+                bar.set_postfix(success=f"{ok}/{len(rows)}")
+                bar.update(1)
+    summary = _summary(cfg, [rows[s] for s in sorted(rows)], dropped, resumed=len(done))
+    if cfg.summary_json is not None:
+        cfg.summary_json.parent.mkdir(parents=True, exist_ok=True)
+        cfg.summary_json.write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _env_args(cfg: CollectConfig) -> dict[str, Any]:
+    # robomimic's env_args need the environment's constructor arguments; they do not depend on the scene seed.
+    from assistive_teleop.sim import make_task
+
+    with make_task(cfg.task, cfg.seed, robot=cfg.robot) as task:
+        return task.env_args()
