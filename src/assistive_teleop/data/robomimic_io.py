@@ -200,10 +200,11 @@ def import_robomimic(
             names = names[:limit]
         env_args = {**meta.env_args, "assistive_teleop_task": task_name, "imported_from": meta.layout}
         successes = frames = 0
+        loaded: dict[str, str] = {}
         try:
             with EpisodeStore.open(out, "a", env_args=env_args) as store:
                 for name in tqdm(names, desc=f"import {src.name}", disable=not progress):
-                    ep = _convert_demo(f["data"][name], sim_task, task_name, meta, f"{src}:data/{name}")
+                    ep = _convert_demo(f["data"][name], sim_task, task_name, meta, f"{src}:data/{name}", loaded)
                     ep.attrs.update({"source_file": str(src), "source_demo": name})
                     store.append(ep)
                     successes += int(ep.success)
@@ -224,7 +225,10 @@ def import_robomimic(
     )
 
 
-def _convert_demo(g: h5py.Group, sim_task: Any, task_name: str, meta: SourceMeta, where: str) -> Episode:
+def _convert_demo(
+    g: h5py.Group, sim_task: Any, task_name: str, meta: SourceMeta, where: str, loaded: dict[str, str]
+) -> Episode:
+    """One demo -> an Episode, replayed in ``sim_task``; ``loaded["xml"]`` is the scene it currently holds."""
     for key in ("states", "actions"):
         if key not in g:
             raise DatasetError(f"{where} has no {key!r} dataset; it cannot be replayed")
@@ -237,10 +241,13 @@ def _convert_demo(g: h5py.Group, sim_task: Any, task_name: str, meta: SourceMeta
     if T == 0 or len(actions) != T:
         raise DatasetError(f"{where}: {T} states but {len(actions)} actions; expected one action per state")
     env = sim_task.env
-    try:
-        env.reset_from_xml_string(_local_assets(xml))
-    except Exception as e:  # MuJoCo's XML errors are plain exceptions
-        raise DatasetError(f"{where}: its model_file does not load in MuJoCo ({e})") from e
+    xml = _local_assets(xml)
+    if loaded.get("xml") != xml:  # compiling a scene costs ~1 s, and the demos of a file usually share one
+        try:
+            env.reset_from_xml_string(xml)
+        except Exception as e:  # MuJoCo's XML errors are plain exceptions
+            raise DatasetError(f"{where}: its model_file does not load in MuJoCo ({e})") from e
+        loaded["xml"] = xml
     n_state = len(sim_task.get_sim_state())
     if states.shape[1] != n_state:
         raise DatasetError(
@@ -274,7 +281,7 @@ def _convert_demo(g: h5py.Group, sim_task: Any, task_name: str, meta: SourceMeta
         env_actions=actions,
         entity_extents=sim_task.spec.slot_extents,
         success=success,
-        model_file=xml,
+        model_file=str(g.attrs["model_file"]),
         obs=obs,
         attrs={"action_source": "absolute_actions" if meta.absolute_actions else "next_grip_pose"},
     )
