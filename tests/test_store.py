@@ -256,12 +256,6 @@ def test_kill_minus_nine_writer_loses_no_committed_episode(tmp_path: Path) -> No
         )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="sim/base.py Task.step observes right after env.step without sim.forward(), so site poses are one "
-    "physics substep stale (up to 5e-4 m) and differ from a replayed state; remove this mark once step() "
-    "calls self.env.sim.forward() before observe()",
-)
 def test_replaying_stored_sim_states_reproduces_state_vectors(tmp_path: Path) -> None:
     from assistive_teleop.sim import make_task
 

@@ -5,11 +5,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Annotated, Any
 
+import sys
+
 import tyro
 
 from assistive_teleop.collect import CollectConfig
 from assistive_teleop.data.commands import ExportLerobotCommand, ImportRobomimicCommand, InspectCommand
+from assistive_teleop.eval.command import EvalCommand
 from assistive_teleop.train.command import FinetuneCommand, TrainCommand
+from assistive_teleop.ui.app import AppConfig
 
 __all__ = ["main"]
 
@@ -65,6 +69,20 @@ def inspect(cfg: Annotated[InspectCommand, tyro.conf.OmitArgPrefixes]) -> None:
     run_inspect(cfg)
 
 
+def evaluate(cfg: Annotated[EvalCommand, tyro.conf.OmitArgPrefixes]) -> None:
+    """Table 1 on held-out scenes: success and manual time per task and mode (results.json/csv, table.md, plot)."""
+    from assistive_teleop.eval.command import run_eval
+
+    run_eval(cfg)
+
+
+def teleop(cfg: Annotated[AppConfig, tyro.conf.OmitArgPrefixes]) -> None:
+    """The Assistive Tele-op app in the browser: watch the forecast, take over, hand back; episodes are recorded."""
+    from assistive_teleop.ui.app import run_app
+
+    run_app(cfg)
+
+
 def _commands() -> dict[str, Callable[..., Any]]:
     # Imports stay inside so that `assistive-teleop --help` does not load torch and robosuite.
     return {
@@ -75,11 +93,20 @@ def _commands() -> dict[str, Callable[..., Any]]:
         "inspect": inspect,
         "train": train,
         "finetune": finetune,
+        "eval": evaluate,
+        "teleop": teleop,
     }
 
 
 def main(argv: list[str] | None = None) -> None:
-    tyro.extras.subcommand_cli_from_dict(_commands(), args=argv)
+    from assistive_teleop.errors import AssistiveTeleopError
+
+    try:
+        tyro.extras.subcommand_cli_from_dict(_commands(), args=argv)
+    except AssistiveTeleopError as e:
+        # Our errors say what is wrong and what to do; a traceback would only hide that.
+        print(f"error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 if __name__ == "__main__":

@@ -28,7 +28,10 @@ FloatArray = NDArray[np.float64]
 
 
 def _quiet_robosuite() -> None:
-    # robosuite logs a warning per missing body part of every robot it builds; keep warnings that matter.
+    # robosuite logs a warning per missing body part of every robot it builds; keep errors. Its logger is
+    # configured when robosuite is imported, so import it first.
+    import robosuite  # noqa: F401
+
     logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
 
 
@@ -210,6 +213,9 @@ class Task(ABC):
         if not np.all(np.isfinite(action)):
             raise SpecError(f"action contains NaN or inf: {action.tolist()}; refusing to send it to the simulator")
         self.env.step(self._to_robosuite(action))
+        # mj_step leaves positions (xpos, site_xpos) one substep behind qpos; recompute them so the state
+        # observed now is exactly the one a replay of the stored sim state gives.
+        self.env.sim.forward()
         self._last_target = action
         return self.observe()
 
