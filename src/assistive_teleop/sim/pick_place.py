@@ -9,9 +9,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from assistive_teleop import geometry as geo
 from assistive_teleop import spec
+from assistive_teleop.errors import SimulationError
 from assistive_teleop.sim.base import FloatArray, Task
 
 __all__ = ["BIN_DEPTH", "OBJECT_EXTENTS", "OBJECT_NAMES", "PickPlaceTask"]
@@ -91,6 +93,25 @@ class PickPlaceTask(Task):
         centre = np.array(self.env.target_bin_placements[self.env.object_id], dtype=np.float64)
         centre[2] += BIN_DEPTH / 2
         return np.concatenate([centre, [0.0, 0.0, 0.0, 1.0]])
+
+    def set_sim_state(self, state: NDArray[np.floating]) -> FloatArray:
+        """Restore a flattened simulator state; the episode's object is the one robosuite did not clear away.
+
+        Which object an episode uses is environment state outside the simulator's (robosuite moves the
+        other three to x = y = z = 10), so it is recovered from the restored positions.
+        """
+        self.env.sim.set_state_from_flattened(np.asarray(state, dtype=np.float64))
+        self.env.sim.forward()
+        data = self.env.sim.data
+        in_scene = [i for i, n in enumerate(OBJECT_NAMES) if data.body_xpos[self.env.obj_body_id[n]][2] < 5.0]
+        if len(in_scene) != 1:
+            raise SimulationError(
+                f"pick_place: the restored state has {len(in_scene)} objects in the scene, expected 1; "
+                "is it a state of this task (single-object PickPlace)?"
+            )
+        self.env.object_id = in_scene[0]
+        self.env.obj_to_use = OBJECT_NAMES[in_scene[0]]
+        return super().set_sim_state(state)
 
     def entity_poses(self) -> FloatArray:
         return np.stack([self.object_pose(), self.bin_pose()])
