@@ -10,11 +10,19 @@ __all__ = ["EpisodeRecorder", "ScriptedExpert", "make_expert", "run_expert_episo
 
 
 def _registry() -> dict[str, type[ScriptedExpert]]:
+    from assistive_teleop.experts.drinking import DrinkingExpert
+    from assistive_teleop.experts.itch_scratch import ItchScratchExpert
     from assistive_teleop.experts.nut_round import NutRoundExpert
     from assistive_teleop.experts.pick_place import PickPlaceExpert
     from assistive_teleop.experts.stack import StackExpert
 
-    return {"pick_place": PickPlaceExpert, "stack": StackExpert, "nut_round": NutRoundExpert}
+    return {
+        "pick_place": PickPlaceExpert,
+        "stack": StackExpert,
+        "nut_round": NutRoundExpert,
+        "itch_scratch": ItchScratchExpert,
+        "drinking": DrinkingExpert,
+    }
 
 
 def make_expert(task_name: str, seed: int) -> ScriptedExpert:

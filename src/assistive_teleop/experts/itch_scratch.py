@@ -1,0 +1,153 @@
+"""Expert for task F: grasp the scratch tool's handle from above, carry it over the bed, touch the itch, dwell.
+
+With the tool in the hand, every goal is a goal for the tool's *tip*: the tip's offset in the hand frame is
+re-read from the scene each step, and the hand target is the tip target minus that offset rotated into the
+target hand orientation. Each itch location has an approach: the horizontal direction the tool points in
+(so its handle clears the rest of the body) and a downward pitch; the tip comes in along the skin normal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from assistive_teleop import geometry as geo
+from assistive_teleop.experts.base import CLOSE, OPEN, ScriptedExpert, Segment
+from assistive_teleop.sim.base import FloatArray, Task
+from assistive_teleop.sim.itch_scratch import (
+    MATTRESS_TOP,
+    TOOL_HANDLE_HALF,
+    TOOL_HEAD_RADIUS,
+    TOOL_TIP,
+    ItchScratchTask,
+)
+
+__all__ = ["APPROACH", "ItchScratchExpert"]
+
+_DOWN = np.array([1.0, 0.0, 0.0, 0.0])  # grip site pointing down, its x axis along world x
+GRASP_FROM_TIP = 0.10  # m from the head centre to the grasp point along the handle
+SAFE_Z = MATTRESS_TOP + 0.24  # carry height of the hand, above every body part with the tool below it
+
+# Per itch location: (yaw of the tool's pointing direction in degrees, downward pitch in degrees).
+# Yaw 0: the tool points away from the robot (handle towards it); yaw 90: it points towards the head.
+APPROACH: dict[str, tuple[float, float]] = {
+    "forehead": (0.0, 30.0),
+    "chest": (0.0, 30.0),
+    "belly": (0.0, 30.0),
+    "left_shoulder": (90.0, 30.0),
+    "right_shoulder": (0.0, 30.0),
+    "left_upper_arm": (90.0, 30.0),
+    "right_upper_arm": (0.0, 30.0),
+    "right_upper_arm_side": (0.0, 0.0),
+    "left_forearm": (90.0, 30.0),
+    "right_forearm": (0.0, 30.0),
+    "left_hand": (90.0, 30.0),
+    "right_hand": (0.0, 30.0),
+    "left_thigh": (90.0, 30.0),
+    "right_thigh": (0.0, 30.0),
+    "right_hip_side": (0.0, 0.0),
+    "left_shin": (90.0, 30.0),
+    "right_shin": (0.0, 30.0),
+    "left_sole": (0.0, 0.0),
+    "right_sole": (0.0, 0.0),
+}
+
+
+def _as_itch(task: Task) -> ItchScratchTask:
+    assert isinstance(task, ItchScratchTask), f"the itch expert drives itch_scratch, not {task.name}"
+    return task
+
+
+def _hand_quat(hand_yaw: float, tool_yaw: float, pitch: float) -> FloatArray:
+    """A down-pointing hand at world ``hand_yaw`` (of its x axis), tilted so the held tool (pointing at world
+    ``tool_yaw``) dips ``pitch`` radians: a rotation about the horizontal axis across the tool."""
+    axis = np.array([-np.sin(tool_yaw), np.cos(tool_yaw), 0.0])
+    return geo.quat_multiply(geo.quat_from_rotvec(axis * pitch), geo.quat_multiply(geo.quat_from_yaw(hand_yaw), _DOWN))
+
+
+def _wrap(a: float) -> float:
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+HOME_YAW = np.pi / 2  # the Panda's home hand yaw (x axis along world +y); the fingers close along the hand's x
+
+
+class ItchScratchExpert(ScriptedExpert):
+    def plan(self, task: Task) -> list[Segment]:
+        t = _as_itch(task)
+        r = self.rng
+        yaw_deg, pitch_deg = APPROACH[t.itch]
+        yaw = np.radians(yaw_deg + r.uniform(-8, 8))
+        pitch = np.radians(max(0.0, pitch_deg + r.uniform(-5, 5))) if pitch_deg > 0 else 0.0
+        stand_off = float(r.uniform(0.05, 0.08))
+        press = float(r.uniform(0.003, 0.006))  # m the tip aims past first contact
+        hover = float(r.uniform(0.07, 0.11))
+        grasp_dz = float(r.uniform(0.004, 0.008))
+
+        # Fingers (the hand's x axis) across the handle; of the two such yaws take the one that leaves the
+        # hand nearest its home yaw once the tool points along ``yaw``.
+        tool_yaw0 = float(geo.yaw_of(t.tool_pose()[3:]))
+        cands = [tool_yaw0 + np.pi / 2, tool_yaw0 - np.pi / 2]
+        grasp_yaw = min(cands, key=lambda b: abs(_wrap(yaw - tool_yaw0 + b - HOME_YAW)))
+
+        def grasp_quat(tk: Task) -> FloatArray:
+            turn = float(geo.yaw_of(_as_itch(tk).tool_pose()[3:])) - tool_yaw0  # follow the tool if it turns
+            return _hand_quat(_wrap(grasp_yaw + turn), 0.0, 0.0)
+
+        def grasp_point(tk: Task) -> FloatArray:
+            tool = _as_itch(tk).tool_pose()
+            local = np.array([TOOL_TIP[0] - GRASP_FROM_TIP, 0.0, grasp_dz - (TOOL_HEAD_RADIUS - TOOL_HANDLE_HALF[2])])
+            return tool[:3] + geo.quat_rotate(tool[3:], local)
+
+        def above_tool(tk: Task) -> FloatArray:
+            return np.concatenate([grasp_point(tk) + [0, 0, hover], grasp_quat(tk)])
+
+        def at_tool(tk: Task) -> FloatArray:
+            return np.concatenate([grasp_point(tk), grasp_quat(tk)])
+
+        def lifted(tk: Task) -> FloatArray:
+            ee = tk.ee_pose()
+            return np.concatenate([[ee[0], ee[1], SAFE_Z], ee[3:]])
+
+        def hand_for_tip(tk: Task, tip_goal: FloatArray) -> FloatArray:
+            it = _as_itch(tk)
+            ee = it.ee_pose()
+            offset = geo.quat_rotate(geo.quat_conjugate(ee[3:]), it.tool_tip() - ee[:3])  # tip in the hand frame
+            # The hand yaw that turns the tool's horizontal direction to ``yaw`` (for a level, down hand).
+            phi0 = float(np.arctan2(*geo.quat_rotate(_DOWN, offset)[[1, 0]]))
+            hand_q = _hand_quat(_wrap(yaw - phi0), yaw, pitch)
+            return np.concatenate([tip_goal - geo.quat_rotate(hand_q, offset), hand_q])
+
+        def itch(tk: Task) -> tuple[FloatArray, FloatArray]:
+            pose = _as_itch(tk).itch_pose()
+            return pose[:3], geo.quat_rotate(pose[3:], np.array([0.0, 0.0, 1.0]))
+
+        def over_itch(tk: Task) -> FloatArray:
+            pos, n = itch(tk)
+            tip = pos + n * (TOOL_HEAD_RADIUS + stand_off)
+            goal = hand_for_tip(tk, tip)
+            goal[2] = max(goal[2], SAFE_Z)
+            return goal
+
+        def near_itch(tk: Task) -> FloatArray:
+            pos, n = itch(tk)
+            return hand_for_tip(tk, pos + n * (TOOL_HEAD_RADIUS + stand_off))
+
+        def on_itch(tk: Task) -> FloatArray:
+            pos, n = itch(tk)
+            return hand_for_tip(tk, pos + n * (TOOL_HEAD_RADIUS - press))
+
+        fast, slow = float(r.uniform(0.2, 0.3)), float(r.uniform(0.05, 0.08))
+        pick = [
+            Segment("approach", above_tool, OPEN, speed=fast, tol=0.01, curve=0.03),
+            Segment("descend", at_tool, OPEN, speed=slow, tol=0.005),
+            Segment("grasp", at_tool, CLOSE, speed=slow, dwell=float(r.uniform(0.4, 0.6))),
+            Segment("lift", lifted, CLOSE, speed=slow * 2, tol=0.02, track=False),
+        ]
+        scratch = [
+            Segment("carry", over_itch, CLOSE, speed=fast, tol=0.015, curve=0.03),
+            Segment("approach_itch", near_itch, CLOSE, speed=slow * 1.5, tol=0.008),
+            Segment("touch", on_itch, CLOSE, speed=slow * 0.6, tol=0.004, timeout=0.3),
+            Segment("scratch", on_itch, CLOSE, speed=slow * 0.6, dwell=2.0, timeout=0.3),
+        ]
+        holding = t.gripper_state() > 0.3 and float(np.linalg.norm(t.ee_pose()[:3] - grasp_point(t))) < 0.04
+        return scratch if holding else pick + scratch
