@@ -1,0 +1,95 @@
+"""Scripted experts of tasks P and B: progress, mid-episode take-over, full episodes, human-like variety."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from assistive_teleop.experts import ScriptedExpert, run_expert_episode
+from assistive_teleop.experts.nut_round import NutRoundExpert
+from assistive_teleop.experts.pick_place import PickPlaceExpert
+from assistive_teleop.sim.nut_round import NutRoundTask
+from assistive_teleop.sim.pick_place import PickPlaceTask
+
+CASES = [("pick_place", "Panda"), ("pick_place", "Sawyer"), ("nut_round", "Panda")]
+
+
+def _make(name: str, robot: str) -> tuple[PickPlaceTask | NutRoundTask, type[ScriptedExpert]]:
+    if name == "pick_place":
+        return PickPlaceTask(seed=0, robot=robot), PickPlaceExpert
+    return NutRoundTask(seed=0, robot=robot), NutRoundExpert
+
+
+def _grasp_point(task: PickPlaceTask | NutRoundTask) -> np.ndarray:
+    return task.object_pose()[:3] if isinstance(task, PickPlaceTask) else task.handle_pose()[:3]
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[f"{t}-{r}" for t, r in CASES])
+def case(request: pytest.FixtureRequest) -> Iterator[tuple[PickPlaceTask | NutRoundTask, type[ScriptedExpert]]]:
+    task, expert = _make(*request.param)
+    yield task, expert
+    task.close()
+
+
+def _run_until(task, expert: ScriptedExpert, phase: str, max_steps: int) -> int:  # type: ignore[no-untyped-def]
+    for i in range(max_steps):
+        if expert.phase == phase:
+            return i
+        task.step(expert.act(task))
+    raise AssertionError(f"expert never reached phase {phase!r} in {max_steps} steps (at {expert.phase!r})")
+
+
+def test_expert_reaches_and_grasps(case) -> None:  # type: ignore[no-untyped-def]
+    task, cls = case
+    task.reset(21)
+    expert = cls(rng=21)
+    expert.reset(task)
+    start = np.linalg.norm(task.ee_pose()[:3] - _grasp_point(task))
+    _run_until(task, expert, "lift", 400)
+    assert np.linalg.norm(task.ee_pose()[:3] - _grasp_point(task)) < min(0.05, start / 2)
+    assert task.gripper_state() > 0.3  # the fingers closed on the object, not on air (that reads ~1)
+    assert task.gripper_state() < 0.97
+
+
+@pytest.mark.slow
+def test_take_over_mid_episode_plans_only_the_rest_and_succeeds(case) -> None:  # type: ignore[no-untyped-def]
+    task, cls = case
+    task.reset(22)
+    first = cls(rng=22)
+    first.reset(task)
+    _run_until(task, first, "carry", 500)  # grasped and lifting
+    second = cls(rng=99)  # another 'person' takes over from here
+    second.reset(task)
+    assert [s.name for s in second.segments][0] == "lift"  # already grasped: no approach, no re-grasp
+    for _ in range(600):
+        task.step(second.act(task))
+        if task.success():
+            break
+    assert task.success()
+
+
+@pytest.mark.slow
+def test_full_episode_succeeds(case) -> None:  # type: ignore[no-untyped-def]
+    task, cls = case
+    ep = run_expert_episode(task, cls(rng=23), 23)
+    assert ep.success
+    assert len(ep) < 900  # the pretraining corpus needs episodes under 900 steps
+    assert ep.attrs["success_step"] > 0
+
+
+def test_style_and_plan_vary_with_the_seed() -> None:
+    task = PickPlaceTask(seed=0)
+    try:
+        task.reset(5)
+        a, b = PickPlaceExpert(rng=1), PickPlaceExpert(rng=2)
+        a.reset(task)
+        b.reset(task)
+        assert a.style.tempo != b.style.tempo
+        assert [s.speed for s in a.segments] != [s.speed for s in b.segments]
+        c = PickPlaceExpert(rng=1)
+        c.reset(task)
+        assert [s.speed for s in c.segments] == [s.speed for s in a.segments]  # same seed, same person
+    finally:
+        task.close()
