@@ -62,7 +62,7 @@ def test_take_over_mid_episode_plans_only_the_rest_and_succeeds(case) -> None:  
     _run_until(task, first, "carry", 500)  # grasped and lifting
     second = cls(rng=99)  # another 'person' takes over from here
     second.reset(task)
-    assert [s.name for s in second.segments][0] == "lift"  # already grasped: no approach, no re-grasp
+    assert second.segments[0].name == "lift"  # already grasped: no approach, no re-grasp
     for _ in range(600):
         task.step(second.act(task))
         if task.success():
