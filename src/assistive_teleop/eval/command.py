@@ -1,0 +1,82 @@
+"""The ``eval`` subcommand: Table 1 on held-out scenes (typed config + one library call)."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from assistive_teleop.errors import ConfigError
+
+__all__ = ["EvalCommand", "run_eval"]
+
+
+@dataclass(frozen=True)
+class EvalCommand:
+    """Evaluate modes on unseen scenes and write results.json, results.csv, table.md and success.png to OUT."""
+
+    checkpoint: Path | None = None
+    """Pretrained + fine-tuned checkpoint(s): a checkpoint, or a directory with one per task (DIR/<task>/)."""
+    scratch_checkpoint: Path | None = None
+    """Checkpoint(s) trained without pretraining (mode auto_scratch), laid out like --checkpoint."""
+    tasks: tuple[str, ...] = ("stack",)
+    episodes: int = 50
+    """Scenes per task (the paper: 50, and 57 for itch_scratch)."""
+    seed_start: int = 1_000_000
+    """First held-out scene seed; task scenes use seeds seed_start .. seed_start + episodes - 1."""
+    modes: tuple[str, ...] = ("manual", "auto_scratch", "auto_pretrained", "assistive")
+    workers: int = 2
+    out: Path = Path("results/eval")
+    allow_seed_overlap: bool = False
+    """Evaluate even on scenes the checkpoint trained on (for the paper's training-scene check only)."""
+
+
+def _episodes_for(task: str, n: int) -> int:
+    return 57 if task == "itch_scratch" and n == 50 else n
+
+
+def run_eval(cmd: EvalCommand) -> dict[str, Any]:
+    from assistive_teleop.eval.harness import MODES, Job, checkpoint_for, run_jobs, training_seeds
+    from assistive_teleop.eval.report import write_report
+
+    unknown = set(cmd.modes) - set(MODES)
+    if unknown:
+        raise ConfigError(f"unknown mode(s) {sorted(unknown)}; choose from {', '.join(MODES)}")
+    jobs: list[Job] = []
+    ckpts: dict[str, dict[str, str]] = {}
+    for task in cmd.tasks:
+        n = _episodes_for(task, cmd.episodes)
+        seeds = range(cmd.seed_start, cmd.seed_start + n)
+        for mode in cmd.modes:
+            root = cmd.scratch_checkpoint if mode == "auto_scratch" else cmd.checkpoint
+            path: Path | None = None
+            if mode != "manual":
+                if root is None:
+                    flag = "--scratch-checkpoint" if mode == "auto_scratch" else "--checkpoint"
+                    raise ConfigError(f"mode {mode} needs {flag}; drop the mode with --modes or pass the checkpoint")
+                path = checkpoint_for(root, task)
+                seen = training_seeds(path).get(task, set())
+                overlap = sorted(seen.intersection(seeds))
+                if overlap and not cmd.allow_seed_overlap:
+                    raise ConfigError(
+                        f"checkpoint {path} trained on {len(overlap)} of the evaluation scenes of {task} "
+                        f"(seeds {overlap[0]}..{overlap[-1]}); choose --seed-start past them"
+                    )
+                ckpts.setdefault(task, {})[mode] = str(path)
+            jobs += [Job(task, mode, s, None if path is None else str(path)) for s in seeds]  # type: ignore[arg-type]
+    t0 = time.time()
+    results = list(run_jobs(jobs, workers=cmd.workers))
+    meta = {
+        "checkpoint": str(cmd.checkpoint) if cmd.checkpoint else None,
+        "scratch_checkpoint": str(cmd.scratch_checkpoint) if cmd.scratch_checkpoint else None,
+        "checkpoints": ckpts,
+        "seeds": [cmd.seed_start, cmd.seed_start + max(_episodes_for(t, cmd.episodes) for t in cmd.tasks) - 1],
+        "command": shlex.join(["assistive-teleop", *sys.argv[1:]]),
+        "wall_time_s": round(time.time() - t0, 1),
+    }
+    summary = write_report(results, cmd.out, meta)
+    print((cmd.out / "table.md").read_text())
+    return summary

@@ -1,0 +1,163 @@
+"""The Table-1 harness: run every (task, mode, seed) episode on held-out scenes, in parallel, and report.
+
+Modes (paper Table 1):
+- ``manual``: the scripted expert alone (manual tele-op); manual time is the whole episode.
+- ``auto_scratch``: the forecaster trained without pretraining drives alone; manual time 0.
+- ``auto_pretrained``: the fine-tuned pretrained forecaster drives alone; manual time 0.
+- ``assistive``: the pretrained forecaster drives, the simulated operator intervenes; manual time is the
+  intervention time.
+
+Evaluation knows nothing about training: it reads checkpoints through ``forecast.Forecaster`` only.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import multiprocessing as mp
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from assistive_teleop.errors import CheckpointError, ConfigError
+
+__all__ = ["MODES", "EpisodeResult", "Job", "checkpoint_for", "run_jobs", "training_seeds"]
+
+Mode = Literal["manual", "auto_scratch", "auto_pretrained", "assistive"]
+MODES: tuple[Mode, ...] = ("manual", "auto_scratch", "auto_pretrained", "assistive")
+
+
+@dataclass(frozen=True)
+class Job:
+    task: str
+    mode: Mode
+    seed: int
+    checkpoint: str | None  # None for manual
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    task: str
+    mode: str
+    seed: int
+    success: bool
+    steps: int
+    manual_time_s: float
+    interventions: int
+    forward_passes: int
+    reasons: str = ""
+
+
+def checkpoint_for(root: Path, task: str) -> Path:
+    """The checkpoint of ``task`` under ``root``: ROOT/<task>[/best] if it exists, else ROOT[/best] itself."""
+    for cand in (root / task, root / task / "best", root, root / "best"):
+        if (cand / "config.json").is_file():
+            return cand
+    raise CheckpointError(
+        f"no checkpoint for task {task!r} under {root}: expected {root}/{task}/config.json or {root}/config.json"
+    )
+
+
+def training_seeds(checkpoint: Path) -> dict[str, set[int]]:
+    """Per task, the scene seeds of the episodes a checkpoint (and the checkpoints it started from) saw."""
+    out: dict[str, set[int]] = {}
+    seen: set[Path] = set()
+    path: Path | None = checkpoint
+    while path is not None and path.resolve() not in seen:
+        seen.add(path.resolve())
+        try:
+            meta = json.loads((path / "config.json").read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise CheckpointError(f"cannot read {path / 'config.json'}: {e}") from e
+        training = meta.get("training", {})
+        for task, seeds in training.get("data_seeds", {}).items():
+            out.setdefault(task, set()).update(int(s) for s in seeds)
+        init = training.get("init")
+        path = Path(init) if init else None
+        if path is not None and not (path / "config.json").is_file():
+            path = None
+    return out
+
+
+# ---- workers ---------------------------------------------------------------------------------------------------
+
+
+def _init_worker() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+# Per worker process, each task's simulator and each checkpoint's forecaster are built once and reused.
+@functools.lru_cache(maxsize=16)
+def _task(name: str) -> Any:
+    from assistive_teleop.sim import make_task
+
+    return make_task(name, seed=0)
+
+
+@functools.lru_cache(maxsize=16)
+def _forecaster(path: str) -> Any:
+    from assistive_teleop.forecast import Forecaster
+
+    return Forecaster.load(path)
+
+
+def run_job(job: Job, t_execute: int = 10) -> EpisodeResult:
+    """Run one evaluation episode."""
+    from assistive_teleop.experts import make_expert, run_expert_episode
+    from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
+    from assistive_teleop.teleop.operator import SimulatedOperator, run_assisted
+
+    task = _task(job.task)
+    if job.mode == "manual":
+        ep = run_expert_episode(task, make_expert(job.task, job.seed), job.seed)
+        return EpisodeResult(job.task, job.mode, job.seed, ep.success, len(ep), len(ep) / 20.0, 0, 0)
+    if job.checkpoint is None:
+        raise ConfigError(f"mode {job.mode} needs a checkpoint")
+    controller = ForecastController(_forecaster(job.checkpoint), t_execute=t_execute)
+    if job.mode in ("auto_scratch", "auto_pretrained"):
+        r = run_autonomous(task, controller, job.seed)
+        return EpisodeResult(job.task, job.mode, job.seed, r.success, r.steps, 0.0, 0, r.forward_passes)
+    # The operator's own style comes from a seed stream disjoint from the expert demonstrations'.
+    operator = SimulatedOperator(task, make_expert(job.task, 10_000_000 + job.seed))
+    a = run_assisted(task, controller, operator, job.seed)
+    return EpisodeResult(
+        job.task,
+        job.mode,
+        job.seed,
+        a.success,
+        a.steps,
+        a.manual_time_s,
+        a.interventions,
+        controller.forward_passes,
+        "; ".join(a.reasons),
+    )
+
+
+def run_jobs(jobs: Sequence[Job], workers: int = 1, progress: bool = True) -> Iterable[EpisodeResult]:
+    """Run ``jobs`` on ``workers`` processes (one simulator per process), yielding results as they finish."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(jobs), desc="eval", unit="ep", disable=not progress)
+    if workers <= 1:
+        _init_worker()
+        for job in jobs:
+            res = run_job(job)
+            bar.update(1)
+            bar.set_postfix_str(f"{job.task}/{job.mode}")
+            yield res
+    else:
+        ctx = mp.get_context("forkserver" if os.name == "posix" else "spawn")
+        with ctx.Pool(workers, initializer=_init_worker, maxtasksperchild=None) as pool:
+            for res in pool.imap_unordered(run_job, jobs, chunksize=1):
+                bar.update(1)
+                bar.set_postfix_str(f"{res.task}/{res.mode}")
+                yield res
+    bar.close()
+
+
+def result_row(r: EpisodeResult) -> dict[str, Any]:
+    return asdict(r)

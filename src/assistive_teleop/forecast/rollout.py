@@ -1,0 +1,109 @@
+"""The rollout engine (paper §4.2): forecast from the last T_p steps, execute T_e actions, observe, repeat.
+
+``ForecastController`` is what robot mode means everywhere — autonomous evaluation, the simulated operator's
+assistive episodes and the browser app. The actions executed are the model's own predictions; the states fed
+back are the simulator's real ones. Whoever acts (robot or human), the step goes into the same history, so
+after a hand-back the forecast resumes from the real past.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from assistive_teleop import spec
+from assistive_teleop.errors import ConfigError
+from assistive_teleop.forecast.forecaster import Forecast, Forecaster, History
+from assistive_teleop.sim.base import Task
+
+__all__ = ["ForecastController", "RolloutResult", "run_autonomous"]
+
+FloatArray = NDArray[np.float64]
+
+
+class ForecastController:
+    """Robot mode: one forward pass every ``t_execute`` steps, the forecast's first actions executed in turn."""
+
+    def __init__(self, forecaster: Forecaster, t_execute: int = 10) -> None:
+        if not 1 <= t_execute <= forecaster.future_steps:
+            raise ConfigError(f"t_execute must be in 1..T_f={forecaster.future_steps}, got {t_execute}")
+        self.forecaster = forecaster
+        self.t_execute = t_execute
+        self.history: History = forecaster.new_history()
+        self.last_forecast: Forecast | None = None
+        self.forward_passes = 0
+
+    def reset(self) -> None:
+        """Start a new episode: empty history, no forecast."""
+        self.history = self.forecaster.new_history()
+        self.last_forecast = None
+        self.forward_passes = 0
+
+    def replan(self) -> None:
+        """Forecast afresh at the next ``act`` (after a hand-back, or when the scene changed)."""
+        self.last_forecast = None
+
+    def _forecast_is_stale(self) -> bool:
+        f = self.last_forecast
+        return f is None or len(self.history) - f.start_step >= self.t_execute
+
+    def forecast(self) -> Forecast:
+        """The current forecast, refreshed when T_e of its actions have been executed."""
+        if self._forecast_is_stale():
+            self.last_forecast = self.forecaster.forecast(self.history)
+            self.forward_passes += 1
+        assert self.last_forecast is not None
+        return self.last_forecast
+
+    def act(self, task: Task) -> FloatArray:
+        """The robot's next action (8,). Before any history exists, the arm holds its pose for one step."""
+        if len(self.history) == 0:
+            return task.hold_action()
+        f = self.forecast()
+        return f.actions[len(self.history) - f.start_step].copy()
+
+    def record(self, state: FloatArray, action: FloatArray) -> None:
+        """Append an executed step (the state observed before ``action``), whoever chose the action."""
+        self.history.append(state, action)
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """What an autonomous rollout did. ``success``: the task was solved at some step (the episode stops there)."""
+
+    success: bool
+    steps: int
+    forward_passes: int
+    success_step: int | None
+
+
+def run_autonomous(
+    task: Task,
+    controller: ForecastController,
+    seed: int,
+    max_steps: int | None = None,
+    on_step: Callable[[FloatArray, FloatArray, int], None] | None = None,
+    settle_steps: int = 10,
+) -> RolloutResult:
+    """Reset ``task`` to ``seed`` and let the forecaster drive until success (+ settle) or the horizon.
+
+    ``on_step(state, action, mode)`` is called for every executed step (e.g. an ``EpisodeRecorder``).
+    """
+    state = task.reset(seed)
+    controller.reset()
+    horizon = max_steps if max_steps is not None else task.horizon
+    success_step: int | None = None
+    for t in range(horizon):
+        action = controller.act(task)
+        if on_step is not None:
+            on_step(state, action, spec.ActionMode.ROBOT)
+        controller.record(state, action)
+        state = task.step(action)
+        if success_step is None and task.success():
+            success_step = t + 1
+        if success_step is not None and t + 1 >= success_step + settle_steps:
+            break
+    return RolloutResult(success_step is not None, t + 1, controller.forward_passes, success_step)

@@ -1,0 +1,156 @@
+"""The rollout loop, the simulated operator and the Table-1 harness, on a real task with a tiny checkpoint."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from assistive_teleop import spec
+from assistive_teleop.errors import ConfigError
+from assistive_teleop.eval.command import EvalCommand, run_eval
+from assistive_teleop.eval.harness import training_seeds
+from assistive_teleop.experts import make_expert, run_expert_episode
+from assistive_teleop.forecast import Forecast, Forecaster
+from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
+from assistive_teleop.sim import make_task
+from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator, TakeoverReason, run_assisted
+from assistive_teleop.train.loop import train
+from assistive_teleop.train.presets import TINY
+
+TRAIN_SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module")
+def task():
+    t = make_task("stack", seed=0)
+    yield t
+    t.close()
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory, task) -> Path:
+    """A tiny forecaster trained for a few steps on three real stack demonstrations."""
+    eps = [run_expert_episode(task, make_expert("stack", s), s, max_steps=120) for s in TRAIN_SEEDS]
+    out = tmp_path_factory.mktemp("tiny_run")
+    record = {"data_seeds": {"stack": list(TRAIN_SEEDS)}, "init": None}
+    train(TINY, eps[:2], eps[2:], out, steps=12, seed=0, record=record, progress=False)
+    return out / "best"
+
+
+class CountingForecaster(Forecaster):
+    """The real forecaster, counting its forward passes and recording the history length each saw."""
+
+    def __init__(self, inner: Forecaster) -> None:
+        self.__dict__.update(inner.__dict__)
+        self.calls: list[int] = []
+
+    def forecast(self, history):  # type: ignore[override]
+        self.calls.append(len(history))
+        return super().forecast(history)
+
+
+def test_rollout_forecasts_once_per_t_execute_and_feeds_back_real_states(task, tiny_checkpoint):
+    fc = CountingForecaster(Forecaster.load(tiny_checkpoint))
+    ctl = ForecastController(fc, t_execute=5)
+    executed: list[tuple[np.ndarray, np.ndarray]] = []
+    res = run_autonomous(task, ctl, seed=7, max_steps=31, on_step=lambda s, a, m: executed.append((s, a)))
+    assert res.steps == 31
+    # Step 0 holds (empty history); then one forward pass per 5 executed steps: at history 1, 6, 11, ...
+    assert fc.calls == [1, 6, 11, 16, 21, 26]
+    assert res.forward_passes == len(fc.calls)
+    # The history holds the simulator's real states and the model's own actions, in order.
+    states, actions, _ = ctl.history.last(len(ctl.history))
+    np.testing.assert_allclose(states, np.stack([s for s, _ in executed]))
+    np.testing.assert_allclose(actions, np.stack([a for _, a in executed]))
+    # Executed actions 1..5 are the first forecast's actions 0..4.
+    first = Forecaster.load(tiny_checkpoint)
+    h = first.new_history()
+    h.append(*executed[0])
+    np.testing.assert_allclose(actions[1:6, :3], first.forecast(h).actions[:5, :3], atol=2e-3)
+
+
+def _forecast_through(points: np.ndarray, close_at: int) -> Forecast:
+    n = len(points)
+    actions = np.zeros((n, spec.ACTION_DIM))
+    actions[:, :3] = points
+    actions[:, 3:7] = [1.0, 0.0, 0.0, 0.0]
+    actions[close_at:, 7] = 1.0
+    states = np.zeros((n, spec.STATE_DIM))
+    states[:, :3] = points
+    return Forecast(states, actions, np.zeros(n), actions[:, 7].copy(), start_step=0, past_steps=1, latency_s=0.0)
+
+
+def test_operator_takes_over_on_a_grasp_away_from_the_object_and_not_on_one_at_it(task):
+    task.reset(3)
+    op = SimulatedOperator(task, make_expert("stack", 3), OperatorConfig())
+    op.reset()
+    ee = task.ee_pose()[:3]
+    blue = task.entity_poses()[0][:3]
+    toward = np.linspace(ee, blue, 30)
+    away = np.linspace(ee, blue + np.array([0.0, 0.25, 0.05]), 30)
+    assert op.judge(_forecast_through(toward, close_at=25)) is None
+    assert op.judge(_forecast_through(away, close_at=25)) == TakeoverReason.BAD_GRASP
+    outside = toward.copy()
+    outside[-1, 2] = 0.3  # below the table
+    assert op.judge(_forecast_through(outside, close_at=29)) == TakeoverReason.LEAVES_WORKSPACE
+
+
+def test_assisted_episode_records_both_modes_and_counts_manual_time(task, tiny_checkpoint):
+    # A 12-step-trained model cannot stack: the operator must step in, and every step says who drove.
+    ctl = ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10)
+    op = SimulatedOperator(task, make_expert("stack", 11), OperatorConfig(nudge_s=1.0, cooldown_s=0.5))
+    modes: list[int] = []
+    res = run_assisted(task, ctl, op, seed=11, on_step=lambda s, a, m: modes.append(m))
+    assert res.interventions >= 1
+    assert set(modes) <= {spec.ActionMode.ROBOT, spec.ActionMode.HUMAN}
+    assert spec.ActionMode.HUMAN in modes
+    assert res.human_steps == modes.count(spec.ActionMode.HUMAN)
+    assert res.manual_time_s == pytest.approx(res.human_steps / 20.0)
+    assert len(modes) == res.steps
+
+
+def test_eval_writes_every_output_with_the_right_columns(tmp_path, tiny_checkpoint):
+    out = tmp_path / "eval"
+    cmd = EvalCommand(
+        checkpoint=tiny_checkpoint, scratch_checkpoint=tiny_checkpoint, tasks=("stack",), episodes=2,
+        seed_start=500, workers=1, out=out,
+    )  # fmt: skip
+    summary = run_eval(cmd)
+    for name in ("results.json", "results.csv", "episodes.csv", "table.md", "success.png"):
+        assert (out / name).is_file(), name
+    js = json.loads((out / "results.json").read_text())
+    assert set(js) >= {"tasks", "average", "checkpoint", "seeds", "command"}
+    assert js["seeds"] == [500, 501]
+    cells = js["tasks"]["stack"]
+    assert set(cells) == {"manual", "auto_scratch", "auto_pretrained", "assistive"}
+    assert cells["manual"]["episodes"] == 2 and cells["manual"]["success_rate"] == 1.0
+    assert cells["manual"]["manual_time_s"] > 3.0
+    assert cells["auto_pretrained"]["manual_time_s"] == 0.0
+    with open(out / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == ["task", "mode", "episodes", "success_rate", "manual_time_s", "interventions", "mean_steps"]
+    assert len(rows) == 4
+    table = (out / "table.md").read_text()
+    assert "A. Block stacking" in table and "Average" in table
+    assert summary["average"]["manual"]["success_rate"] == 1.0
+
+
+def test_eval_refuses_seeds_the_checkpoint_trained_on(tmp_path, tiny_checkpoint):
+    assert training_seeds(tiny_checkpoint)["stack"] == set(TRAIN_SEEDS)
+    cmd = EvalCommand(
+        checkpoint=tiny_checkpoint, tasks=("stack",), episodes=3, seed_start=1, modes=("auto_pretrained",),
+        workers=1, out=tmp_path,
+    )  # fmt: skip
+    with pytest.raises(ConfigError, match=r"trained on 2 of the evaluation scenes of stack \(seeds 1..2\)"):
+        run_eval(cmd)
+
+
+def test_eval_refuses_unknown_modes_and_missing_checkpoints(tmp_path):
+    with pytest.raises(ConfigError, match="unknown mode"):
+        run_eval(EvalCommand(modes=("telepathy",), out=tmp_path))
+    with pytest.raises(ConfigError, match="needs --scratch-checkpoint"):
+        run_eval(EvalCommand(modes=("auto_scratch",), out=tmp_path))
