@@ -6,6 +6,7 @@ Light to import (no torch) so that ``assistive-teleop --help`` stays fast.
 from __future__ import annotations
 
 import shlex
+import dataclasses
 import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -42,6 +43,8 @@ class TrainCommand:
     seed: int = 0
     threads: int | None = None
     """torch CPU threads (default: torch's choice)."""
+    object_loss: bool = True
+    """Train on the object-pose corner loss too (--no-object-loss: the paper's ablation)."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,8 @@ class FinetuneCommand:
     time_budget_min: float | None = None
     seed: int = 0
     threads: int | None = None
+    object_loss: bool = True
+    """Train on the object-pose corner loss too (--no-object-loss: the paper's ablation)."""
 
 
 def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]]:
@@ -109,6 +114,8 @@ def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
     preset = get_preset(cmd.preset)
     if finetune:
         preset = finetune_preset(preset)
+    if not cmd.object_loss:
+        preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, object_loss=False))
     train_eps, valid_eps = load_episodes(cmd.data)
     record = {
         "command": _command_line(cmd, "finetune" if finetune else "train"),
