@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from typing import Annotated, Any
-
-import sys
 
 import tyro
 
 from assistive_teleop.collect import CollectConfig
 from assistive_teleop.data.commands import ExportLerobotCommand, ImportRobomimicCommand, InspectCommand
 from assistive_teleop.eval.command import EvalCommand
+from assistive_teleop.reproduce import ReproduceCommand
 from assistive_teleop.train.command import FinetuneCommand, TrainCommand
 from assistive_teleop.ui.app import AppConfig
 
@@ -83,6 +83,13 @@ def teleop(cfg: Annotated[AppConfig, tyro.conf.OmitArgPrefixes]) -> None:
     run_app(cfg)
 
 
+def reproduce(cfg: Annotated[ReproduceCommand, tyro.conf.OmitArgPrefixes]) -> None:
+    """The whole paper in one command, stage by stage; re-run the same command to resume after a stop."""
+    from assistive_teleop.reproduce import reproduce as run_reproduce
+
+    run_reproduce(cfg)
+
+
 def _commands() -> dict[str, Callable[..., Any]]:
     # Imports stay inside so that `assistive-teleop --help` does not load torch and robosuite.
     return {
@@ -95,6 +102,7 @@ def _commands() -> dict[str, Callable[..., Any]]:
         "finetune": finetune,
         "eval": evaluate,
         "teleop": teleop,
+        "reproduce": reproduce,
     }
 
 
