@@ -21,11 +21,14 @@ _ROBOT_BASE_XY = np.array([-0.56, 0.0])
 
 
 def side_grasp_quat(yaw: float) -> FloatArray:
-    """Hand pointing horizontally at world ``yaw``: z axis forward, y axis up, fingers (x) closing sideways."""
+    """Hand pointing horizontally at world ``yaw``: z axis forward, y axis down, fingers (x) closing sideways.
+
+    (With the y axis up instead the Panda's wrist runs into its joint limits over most of this workspace.)
+    """
     from scipy.spatial.transform import Rotation
 
     z = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    y = np.array([0.0, 0.0, 1.0])
+    y = np.array([0.0, 0.0, -1.0])
     x = np.cross(y, z)
     return geo.quat_canonical(Rotation.from_matrix(np.stack([x, y, z], axis=1)).as_quat())
 
@@ -50,11 +53,17 @@ class DrinkingExpert(ScriptedExpert):
         pre = float(r.uniform(0.06, 0.09))
 
         mug0 = t.mug_pose()
-        rel = mug0[:2] - _ROBOT_BASE_XY
-        grasp_yaw = float(np.arctan2(rel[1], rel[0])) + float(r.uniform(-0.1, 0.1))
         straw_yaw0 = float(geo.yaw_of(mug0[3:]))
-        # Turn the hand by half the straw's offset from +y (towards the face); the rest is within tolerance.
-        final_yaw = grasp_yaw + 0.5 * _wrap(np.pi / 2 - straw_yaw0)
+        # The hand reaches the mouth pointing a little past the radial direction from the robot's base (the
+        # Panda's wrist is comfortable there) and turns on the way by as much as the straw needs to lean
+        # towards the face (+y), within 25 deg of it; the rest of the turn is taken at the grasp.
+        mouth_rel = t.mouth_pose()[:2] - _ROBOT_BASE_XY
+        final_yaw = float(np.arctan2(mouth_rel[1], mouth_rel[0])) + np.radians(10.0) + float(r.uniform(-0.08, 0.08))
+        mug_rel = mug0[:2] - _ROBOT_BASE_XY
+        natural_turn = final_yaw - float(np.arctan2(mug_rel[1], mug_rel[0]))
+        ideal_turn = _wrap(np.pi / 2 - straw_yaw0)
+        turn = float(np.clip(natural_turn, ideal_turn - np.radians(25), ideal_turn + np.radians(25)))
+        grasp_yaw = final_yaw - turn
         final_q = side_grasp_quat(final_yaw)
 
         def mug(tk: Task) -> FloatArray:
