@@ -154,3 +154,16 @@ def test_eval_refuses_unknown_modes_and_missing_checkpoints(tmp_path):
         run_eval(EvalCommand(modes=("telepathy",), out=tmp_path))
     with pytest.raises(ConfigError, match="needs --scratch-checkpoint"):
         run_eval(EvalCommand(modes=("auto_scratch",), out=tmp_path))
+
+
+def test_recorded_assisted_episode_replays_and_marks_who_drove(task, tiny_checkpoint):
+    from assistive_teleop.teleop.operator import record_assisted_episode
+
+    ctl = ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10)
+    op = SimulatedOperator(task, make_expert("stack", 12), OperatorConfig(nudge_s=1.0, progress_timeout_s=3.0))
+    ep = record_assisted_episode(task, ctl, op, seed=12)
+    assert set(np.unique(ep.action_mode)) == {spec.ActionMode.ROBOT, spec.ActionMode.HUMAN}
+    assert ep.attrs["manual_time_s"] == pytest.approx(ep.human_steps / 20.0)
+    # The stored simulator states reproduce the stored state vectors.
+    for t in (0, len(ep) // 2, len(ep) - 1):
+        np.testing.assert_allclose(task.set_sim_state(ep.sim_states[t]), ep.state_vec[t], atol=1e-9)

@@ -26,13 +26,17 @@ class EpisodeRecorder:
     def __len__(self) -> int:
         return len(self.states)
 
-    def step(self, action: np.ndarray, mode: int) -> np.ndarray:
-        """Record the current state, execute ``action`` on the task, return the new state."""
-        self.states.append(self.task.observe())
+    def add(self, state: np.ndarray, action: np.ndarray, mode: int) -> None:
+        """Record a step about to be executed: the state observed now (36,), the action (8,), who chose it."""
+        self.states.append(np.asarray(state, dtype=np.float64).copy())
         self.sim_states.append(self.task.get_sim_state())
         self.actions.append(np.asarray(action, dtype=np.float64).copy())
         self.env_actions.append(self.task._to_robosuite(self.actions[-1]))
         self.modes.append(mode)
+
+    def step(self, action: np.ndarray, mode: int) -> np.ndarray:
+        """Record the current state, execute ``action`` on the task, return the new state."""
+        self.add(self.task.observe(), action, mode)
         return self.task.step(action)
 
     def finish(self, success: bool, **attrs: object) -> Episode:

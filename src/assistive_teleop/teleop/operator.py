@@ -20,13 +20,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from assistive_teleop import spec
+from assistive_teleop.data.episode import Episode
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.experts.base import ScriptedExpert
+from assistive_teleop.experts.rollout import EpisodeRecorder
 from assistive_teleop.forecast.forecaster import Forecast
 from assistive_teleop.forecast.rollout import ForecastController
 from assistive_teleop.sim.base import CONTROL_FREQ, Task
 
-__all__ = ["AssistedResult", "OperatorConfig", "SimulatedOperator", "TakeoverReason", "run_assisted"]
+__all__ = [
+    "AssistedResult",
+    "OperatorConfig",
+    "SimulatedOperator",
+    "TakeoverReason",
+    "record_assisted_episode",
+    "run_assisted",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -229,4 +238,23 @@ def run_assisted(
         interventions=operator.interventions,
         reasons=tuple(operator.reasons),
         success_step=success_step,
+    )
+
+
+def record_assisted_episode(
+    task: Task, controller: ForecastController, operator: SimulatedOperator, seed: int
+) -> Episode:
+    """An assistive episode recorded for the episode store: per-step action_mode 0 (robot) / 1 (human).
+
+    This is how the simulated operator stands in for a person collecting demonstrations in the app, e.g. to
+    measure continual learning (collect assisted, fine-tune on what was collected, evaluate again).
+    """
+    rec = EpisodeRecorder(task)
+    res = run_assisted(task, controller, operator, seed, on_step=rec.add)
+    return rec.finish(
+        res.success,
+        manual_time_s=res.manual_time_s,
+        interventions=res.interventions,
+        success_step=-1 if res.success_step is None else res.success_step,
+        assisted=True,
     )
