@@ -9,6 +9,7 @@ plugged in, and the app runs on the gizmo alone.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 from typing import Any
@@ -125,10 +126,8 @@ class SpaceMouseInput:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2)
-        try:
+        with contextlib.suppress(OSError):
             self.device.close()
-        except OSError:
-            pass
 
 
 def open_spacemouse(session: Any) -> SpaceMouseInput | None:

@@ -26,6 +26,7 @@ the operator methods from its callback threads and reads ``view()`` snapshots.
 from __future__ import annotations
 
 import contextlib
+import inspect
 import json
 import logging
 import os
@@ -52,6 +53,7 @@ from assistive_teleop.sim.base import CONTROL_FREQ, Task
 __all__ = [
     "ControlLoop",
     "ExpertPolicy",
+    "ForecastPolicy",
     "ForecastView",
     "Mode",
     "RobotPolicy",
@@ -129,6 +131,41 @@ class ExpertPolicy:
         self._replan = True
 
 
+class ForecastPolicy:
+    """``forecast.rollout.ForecastController`` in the session's robot seat.
+
+    Besides acting, it can ``preview()``: refresh the forecast from the history while a human drives, so the
+    operator sees the effect of a correction on the forecast before handing back (paper §1).
+    """
+
+    def __init__(self, controller: Any) -> None:
+        self.controller = controller
+        self._reset_takes_task = len(inspect.signature(controller.reset).parameters) >= 1
+
+    @property
+    def last_forecast(self) -> Any:
+        return self.controller.last_forecast
+
+    def reset(self, task: Task) -> None:
+        if self._reset_takes_task:
+            self.controller.reset(task)
+        else:
+            self.controller.reset()
+
+    def act(self, task: Task) -> FloatArray:
+        return np.asarray(self.controller.act(task), dtype=np.float64)
+
+    def record(self, state: NDArray[np.floating], action: NDArray[np.floating]) -> None:
+        self.controller.record(np.asarray(state, dtype=np.float64), np.asarray(action, dtype=np.float64))
+
+    def replan(self) -> None:
+        self.controller.replan()
+
+    def preview(self) -> None:
+        if len(self.controller.history) > 0:
+            self.controller.forecast()
+
+
 def default_checkpoint() -> Path:
     """``checkpoints/cpu/`` of the repository this package is installed from (the shipped CPU checkpoint)."""
     return Path(__file__).resolve().parents[3] / "checkpoints" / "cpu"
@@ -142,11 +179,10 @@ def load_forecast_policy(checkpoint: str | os.PathLike[str] | None, t_execute: i
             f"no checkpoint at {path}. Pass --checkpoint DIR (a directory written by `assistive-teleop train`), "
             "or run the app with --robot expert to let the scripted expert stand in for the forecaster."
         )
-    from assistive_teleop.forecast.forecaster import Forecaster  # type: ignore[import-not-found,unused-ignore]
-    from assistive_teleop.forecast.rollout import ForecastController  # type: ignore[import-not-found,unused-ignore]
+    from assistive_teleop.forecast.forecaster import Forecaster
+    from assistive_teleop.forecast.rollout import ForecastController
 
-    policy: RobotPolicy = ForecastController(Forecaster.load(path), t_execute=t_execute)
-    return policy
+    return ForecastPolicy(ForecastController(Forecaster.load(path), t_execute=t_execute))
 
 
 # ---- configuration -----------------------------------------------------------------------------------------
@@ -187,9 +223,14 @@ class Workspace:
                 f"target position {np.round(pose[:3], 3).tolist()} is {outside:.2f} m outside the workspace box "
                 f"{self.lo}..{self.hi} (more than {self.refuse_margin} m); refused. Drag the gizmo back to the table."
             )
-        out = pose.copy()
-        out[:3] = np.clip(pose[:3], lo, hi)
-        out[3:] = geo.quat_canonical(pose[3:] / qn)
+        return self.clamp(pose)
+
+    def clamp(self, pose: NDArray[np.floating]) -> FloatArray:
+        """``pose`` (7,) with its position clipped into the box and its quaternion normalised (w >= 0)."""
+        out = np.array(pose, dtype=np.float64)
+        out[:3] = np.clip(out[:3], self.lo, self.hi)
+        qn = float(np.linalg.norm(out[3:]))
+        out[3:] = geo.quat_canonical(out[3:] / qn) if qn > 1e-6 else np.array([0.0, 0.0, 0.0, 1.0])
         return out
 
 
@@ -637,6 +678,12 @@ class TeleopSession:
                 return action, False
             mode = self.mode
             if mode is Mode.HUMAN:
+                preview = getattr(self.policy, "preview", None)
+                if preview is not None:
+                    try:
+                        preview()  # the forecast follows the human's corrections
+                    except Exception as e:  # a failed preview must not take control from the human
+                        log.warning("forecast preview failed: %s", e)
                 self._target = _step_towards(
                     self._target, self._human_goal, self.config.max_speed * DT, self.config.max_rot_speed * DT
                 )
@@ -647,6 +694,7 @@ class TeleopSession:
                     action = np.asarray(self.policy.act(self.task), dtype=np.float64)
                     if action.shape != (spec.ACTION_DIM,) or not np.all(np.isfinite(action)):
                         raise TeleopInputError(f"the robot policy returned an unusable action {action!r}")
+                    action[:7] = self.config.workspace.clamp(action[:7])  # a wild forecast stays on the table
                 except Exception as e:  # any failure of the forecaster must end in a hold, never a crash
                     self._fault("the forecaster failed", e)
                     action = self._hold()

@@ -82,10 +82,18 @@ def panel_markdown(v: SessionView) -> str:
 class TeleopApp:
     """The viser server around one ``TeleopSession``. ``start()`` runs it; ``stop()`` ends it."""
 
-    def __init__(self, session: TeleopSession, host: str = "127.0.0.1", port: int = 8080, rate_hz: float = 20.0):
+    def __init__(
+        self,
+        session: TeleopSession,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        rate_hz: float = 20.0,
+        shadows: bool = True,
+    ) -> None:
         import viser
 
         self.session = session
+        self.shadows = shadows
         self.rate_hz = rate_hz
         self.server = viser.ViserServer(host=host, port=port, label="Assistive Tele-op", verbose=False)
         self.loop = ControlLoop(session, rate_hz=rate_hz)
@@ -106,9 +114,10 @@ class TeleopApp:
     def _build_scene(self) -> None:
         s = self.server.scene
         s.set_up_direction("+z")
+        s.configure_default_lights(enabled=True, cast_shadow=self.shadows)  # shadows cost software WebGL dearly
         s.add_grid("/grid", width=4.0, height=4.0, cell_size=0.1, position=(0.0, 0.0, 0.001), visible=False)
-        self.server.initial_camera.position = (1.25, -1.15, 1.55)
-        self.server.initial_camera.look_at = (-0.05, 0.0, 0.9)
+        self.server.initial_camera.position = (0.85, -0.85, 1.35)
+        self.server.initial_camera.look_at = (-0.1, 0.0, 0.85)
         self.mj = self.session.read_sim(lambda m, d: MujocoScene(s, m))
         v = self.session.view()
         self.ghost = self.session.read_sim(lambda m, d: TargetGhost(s, m, d, self.session.task.ee_pose()))
@@ -304,4 +313,3 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
             session.close()  # the episode in flight stays journalled: the next start recovers it
     task.close()
     print(f"stopped; {session.saved} episodes saved to {config.out}", flush=True)
-

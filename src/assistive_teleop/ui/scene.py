@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
 from assistive_teleop import geometry as geo
@@ -74,7 +73,10 @@ def _name(model: Any, kind: str, i: int) -> str:
     return mujoco.mj_id2name(model, obj, i) or f"{kind}{i}"
 
 
-def _primitive(kind: int, size: FloatArray) -> trimesh.Trimesh | None:
+def _primitive(kind: int, size: FloatArray) -> Any:
+    """A trimesh of primitive geom ``kind`` with MuJoCo ``size``, or None for types that are not drawn."""
+    import trimesh  # ~1 s to import: only when a scene is built
+
     if kind == _PLANE:
         hx = size[0] if size[0] > 0 else 2.0  # 0 = infinite plane: draw 4 m
         hy = size[1] if size[1] > 0 else 2.0
@@ -105,8 +107,12 @@ def _colour(model: Any, g: int) -> tuple[float, float, float, float]:
     tex_ids = np.atleast_1d(model.mat_texid[mat])
     tex = next((int(t) for t in tex_ids if t >= 0), -1)
     if tex >= 0:
-        adr, h, w, nc = (int(model.tex_adr[tex]), int(model.tex_height[tex]), int(model.tex_width[tex]),
-                         int(model.tex_nchannel[tex]))
+        adr, h, w, nc = (
+            int(model.tex_adr[tex]),
+            int(model.tex_height[tex]),
+            int(model.tex_width[tex]),
+            int(model.tex_nchannel[tex]),
+        )
         pixels = np.asarray(model.tex_data[adr : adr + h * w * nc]).reshape(-1, nc)[:, :3]
         out[:3] *= pixels.mean(axis=0) / 255.0
     return tuple(float(x) for x in out)  # type: ignore[return-value]
@@ -155,7 +161,7 @@ def scene_geoms(model: Any, groups: tuple[int, ...] = (1,), hide: tuple[str, ...
 
 
 def _rgb255(rgba: tuple[float, float, float, float]) -> tuple[int, int, int]:
-    return (int(round(255 * rgba[0])), int(round(255 * rgba[1])), int(round(255 * rgba[2])))
+    return (round(255 * rgba[0]), round(255 * rgba[1]), round(255 * rgba[2]))
 
 
 class MujocoScene:
@@ -182,6 +188,10 @@ class MujocoScene:
                 wxyz=g.quat_wxyz,
                 flat_shading=False,
             )
+
+    def set_visible(self, visible: bool) -> None:
+        for frame in self.frames.values():
+            frame.visible = visible
 
     @property
     def num_faces(self) -> int:
@@ -284,10 +294,10 @@ def _tube(points: FloatArray, radii: FloatArray, sides: int = 10) -> tuple[NDArr
 class ForecastOverlay:
     """The executed path (yellow), the forecast (blue) with its gripper close/open marks and spread tube."""
 
-    def __init__(self, scene: Any, root: str = "/paths", thickness: float = 0.006) -> None:
+    def __init__(self, scene: Any, root: str = "/paths", thickness_px: float = 5.0) -> None:
         self.scene = scene
         self.root = root
-        self.thickness = thickness
+        self.thickness_px = thickness_px
         self.past: Any = None
         self.future: Any = None
         self._marks: list[Any] = []
@@ -302,7 +312,9 @@ class ForecastOverlay:
         if handle is not None:
             handle.remove()
         colors = np.broadcast_to(np.array(color, dtype=np.uint8), seg.shape).copy()
-        return self.scene.add_line_segments(f"{self.root}/{name}", seg, colors, thickness=self.thickness)
+        return self.scene.add_line_segments(
+            f"{self.root}/{name}", seg, colors, thickness=self.thickness_px, thickness_units="screen"
+        )
 
     def set_past(self, points: FloatArray) -> None:
         self.past = self._line(self.past, "executed", points, EXECUTED_COLOR)
@@ -327,7 +339,7 @@ class ForecastOverlay:
         for m in self._marks:
             m.remove()
         self._marks = []
-        for k, (i, closes) in enumerate(gripper_switches(grip if grip is not None else [], current_grip)):
+        for k, (i, closes) in enumerate(gripper_switches(grip if grip is not None else np.zeros(0), current_grip)):
             color = CLOSE_COLOR if closes else OPEN_COLOR
             self._marks.append(
                 self.scene.add_icosphere(f"{self.root}/marks/m{k}", radius=0.012, color=color, position=points[i])
@@ -346,9 +358,21 @@ class ForecastOverlay:
         if spread is not None and len(spread) == len(points) and len(points) >= 2:
             verts, faces = _tube(points, np.clip(np.asarray(spread, dtype=np.float64), 0.002, 0.2))
             self._tube = self.scene.add_mesh_simple(
-                f"{self.root}/spread", verts, faces, color=FORECAST_COLOR, opacity=0.18, side="double",
-                cast_shadow=False, receive_shadow=False,
+                f"{self.root}/spread",
+                verts,
+                faces,
+                color=FORECAST_COLOR,
+                opacity=0.18,
+                side="double",
+                cast_shadow=False,
+                receive_shadow=False,
             )
+
+    def set_visible(self, visible: bool) -> None:
+        """Show or hide both paths and the marks (e.g. to compare screenshots)."""
+        for h in [self.past, self.future, self._tube, *self._marks]:
+            if h is not None:
+                h.visible = visible
 
     def clear_forecast(self) -> None:
         self._forecast_key = None
