@@ -74,7 +74,11 @@ def run_expert_episode(
     success_at: int | None = None
     while len(rec) < horizon:
         rec.step(expert.act(task), spec.ActionMode.DEMO)
-        if success_at is None and task.success():
+        # Success must hold for settle_steps in a row: robosuite's tests can flicker true mid-motion (PickPlace
+        # counts an object as placed once the hand is 7 cm away, which a slipping grasp reaches while lowering).
+        if not task.success():
+            success_at = None
+        elif success_at is None:
             success_at = len(rec)
         if success_at is not None and len(rec) >= success_at + settle_steps:
             break
