@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -164,7 +165,7 @@ def main() -> None:
         "preset": preset.name, "T_p": past, "T_f": future, "gflop_per_forward": gflop,
         "threads": torch.get_num_threads(),
         "checkpoint": str(args.ckpt) if args.ckpt else "random init", "matmul_peak_gflops": peak, "latency": results,
-        "forecast_error_m": err, "iters": args.iters,
+        "forecast_error_m": err, "iters": args.iters, "load_average_1min": os.getloadavg()[0],
     }, indent=2))  # fmt: skip
     print(f"wrote {out}")
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -73,7 +74,7 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     out = RESULTS / f"train_{preset.name}.json"
     out.write_text(json.dumps({"preset": preset.name, "batch_size": preset.batch_size, "steps": args.steps,
-                               "results": results}, indent=2))  # fmt: skip
+                               "results": results, "load_average_1min": os.getloadavg()[0]}, indent=2))  # fmt: skip
     print(f"wrote {out}")
 
 
