@@ -10,8 +10,11 @@ __all__ = ["EpisodeRecorder", "ScriptedExpert", "make_expert", "run_expert_episo
 
 
 def _registry() -> dict[str, type[ScriptedExpert]]:
+    from assistive_teleop.experts.bowl_in_drawer import BowlInDrawerExpert
+    from assistive_teleop.experts.drawer_open import DrawerOpenExpert
     from assistive_teleop.experts.drinking import DrinkingExpert
     from assistive_teleop.experts.itch_scratch import ItchScratchExpert
+    from assistive_teleop.experts.kit_hexagon import KitHexagonExpert
     from assistive_teleop.experts.nut_round import NutRoundExpert
     from assistive_teleop.experts.pick_place import PickPlaceExpert
     from assistive_teleop.experts.stack import StackExpert
@@ -20,6 +23,9 @@ def _registry() -> dict[str, type[ScriptedExpert]]:
         "pick_place": PickPlaceExpert,
         "stack": StackExpert,
         "nut_round": NutRoundExpert,
+        "kit_hexagon": KitHexagonExpert,
+        "drawer_open": DrawerOpenExpert,
+        "bowl_in_drawer": BowlInDrawerExpert,
         "itch_scratch": ItchScratchExpert,
         "drinking": DrinkingExpert,
     }

@@ -10,16 +10,40 @@ __all__ = ["CONTROL_FREQ", "TASK_NAMES", "Task", "describe_tasks", "make_task", 
 
 def _registry() -> dict[str, type[Task]]:
     # Imported here so that `import assistive_teleop.sim` stays cheap (robosuite loads on first use).
+    from assistive_teleop.sim.bowl_in_drawer import BowlInDrawerTask
+    from assistive_teleop.sim.drawer_open import DrawerOpenTask
     from assistive_teleop.sim.drinking import DrinkingTask
     from assistive_teleop.sim.itch_scratch import ItchScratchTask
+    from assistive_teleop.sim.kit_hexagon import KitHexagonTask
     from assistive_teleop.sim.nut_round import NutRoundTask
     from assistive_teleop.sim.pick_place import PickPlaceTask
     from assistive_teleop.sim.stack import StackTask
 
-    return {cls.spec.name: cls for cls in (PickPlaceTask, StackTask, NutRoundTask, ItchScratchTask, DrinkingTask)}
+    return {
+        cls.spec.name: cls
+        for cls in (
+            PickPlaceTask,
+            StackTask,
+            NutRoundTask,
+            KitHexagonTask,
+            DrawerOpenTask,
+            BowlInDrawerTask,
+            ItchScratchTask,
+            DrinkingTask,
+        )
+    }
 
 
-TASK_NAMES: tuple[str, ...] = ("pick_place", "stack", "nut_round", "itch_scratch", "drinking")
+TASK_NAMES: tuple[str, ...] = (
+    "pick_place",
+    "stack",
+    "nut_round",
+    "kit_hexagon",
+    "drawer_open",
+    "bowl_in_drawer",
+    "itch_scratch",
+    "drinking",
+)
 
 
 def task_class(name: str) -> type[Task]:
