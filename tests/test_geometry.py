@@ -10,6 +10,7 @@ from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation, Slerp
 
 from assistive_teleop import geometry as geo
+from assistive_teleop import spec
 
 settings.register_profile("geometry", max_examples=60, deadline=None)
 settings.load_profile("geometry")
@@ -138,3 +139,17 @@ def test_normalize_refuses_zero_quaternion() -> None:
 @given(st.floats(-np.pi + 1e-6, np.pi - 1e-6))
 def test_yaw_round_trip(yaw: float) -> None:
     assert abs(float(geo.yaw_of(geo.quat_from_yaw(yaw))) - yaw) < 1e-9
+
+
+def test_quat_hemisphere_keeps_the_rotation_and_signs_by_the_reference():
+    rng = np.random.default_rng(0)
+    q = geo.quat_normalize(rng.normal(size=(64, 4)))
+    ref = np.array(spec.OBJECT_QUAT_REF)
+    h = geo.quat_hemisphere(q, ref)
+    assert np.all(h @ ref >= 0)
+    np.testing.assert_allclose(np.abs(np.sum(h * q, axis=-1)), 1.0, atol=1e-12)  # same rotation (q or -q)
+    # Near w = 0 (a down-pointing gripper) w >= 0 flips between neighbours; the hemisphere rule does not.
+    a = np.array([0.70, 0.71, 0.0, 0.01])
+    b = np.array([0.70, 0.71, 0.0, -0.01])
+    assert np.linalg.norm(geo.quat_canonical(a) - geo.quat_canonical(b)) > 1.0
+    assert np.linalg.norm(geo.quat_hemisphere(a, ref) - geo.quat_hemisphere(b, ref)) < 0.05

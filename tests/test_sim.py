@@ -57,9 +57,9 @@ def test_state_vector_of_a_known_scene(task: Task) -> None:
     mask = task.object_mask
     assert mask.sum() == len(task.spec.entities) == 2
     assert np.all(state[spec.STATE_OBJECTS][2 * 7 :] == 0)  # empty slots are zero
-    # the relative quaternion: the entity's orientation seen from the end effector, canonical (w >= 0)
+    # the relative quaternion: the entity's orientation seen from the EE, signed by spec.OBJECT_QUAT_REF
     rel_q = state[spec.object_slice(0)][3:]
-    assert rel_q[3] >= 0 and abs(np.linalg.norm(rel_q) - 1) < 1e-9
+    assert np.dot(rel_q, spec.OBJECT_QUAT_REF) >= 0 and abs(np.linalg.norm(rel_q) - 1) < 1e-9
     world_q = geo.quat_multiply(task.ee_pose()[3:], rel_q)
     assert abs(abs(np.dot(world_q, task.entity_poses()[0][3:])) - 1) < 1e-9
 

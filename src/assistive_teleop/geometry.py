@@ -20,6 +20,7 @@ __all__ = [
     "quat_conjugate",
     "quat_from_rotvec",
     "quat_from_yaw",
+    "quat_hemisphere",
     "quat_multiply",
     "quat_normalize",
     "quat_rotate",
@@ -48,6 +49,15 @@ def quat_canonical(q: ArrayLike) -> Array:
     """Unit quaternions (..., 4) with w >= 0: one label for the rotations q and -q."""
     q = quat_normalize(q)
     return np.where(q[..., 3:4] < 0, -q, q)
+
+
+def quat_hemisphere(q: ArrayLike, reference: ArrayLike) -> Array:
+    """Unit quaternions (..., 4) signed to lie in the hemisphere of ``reference`` (dot(q, reference) >= 0).
+
+    For rotations that sit near w = 0, where ``quat_canonical`` would flip sign between neighbouring steps.
+    """
+    q = quat_normalize(q)
+    return np.where(np.sum(q * np.asarray(reference, dtype=np.float64), axis=-1, keepdims=True) < 0, -q, q)
 
 
 def quat_conjugate(q: ArrayLike) -> Array:

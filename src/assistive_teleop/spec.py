@@ -22,6 +22,7 @@ __all__ = [
     "ACTION_POSE",
     "EE_BOX_EXTENTS",
     "NUM_SLOTS",
+    "OBJECT_QUAT_REF",
     "POSE_DIM",
     "STATE_DIM",
     "STATE_EE_POSE",
@@ -49,6 +50,13 @@ STATE_DIM = 8 + POSE_DIM * NUM_SLOTS  # 36
 ACTION_POSE = slice(0, 7)
 ACTION_GRIPPER = slice(7, 8)
 ACTION_DIM = 8
+
+# Sign convention of the object slots' relative quaternions. An upright object seen from a gripper that points
+# down is a half-turn about a horizontal axis: w ~ 0, where the w >= 0 rule flips the sign from step to step
+# (and the model's inputs jump). Object slots are therefore signed into the hemisphere of this reference, a
+# half-turn about the horizontal diagonal, which keeps them continuous for any gripper yaw within +-90 degrees
+# of the diagonal. Everything else follows the w >= 0 rule.
+OBJECT_QUAT_REF = (0.7071067811865476, 0.7071067811865476, 0.0, 0.0)
 
 # Extents (full side lengths, metres) of the fixed box around the end effector whose corners drive the
 # positional token and the end-effector corner loss. About the size of the Panda's hand.

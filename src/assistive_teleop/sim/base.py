@@ -194,7 +194,7 @@ class Task(ABC):
             # geo.relative_pose(ee, ents), using the rotation matrix MuJoCo already has for the site (cheaper).
             rot = np.array(self.env.sim.data.site_xmat[self._grip_site]).reshape(3, 3)
             q = geo.quat_multiply(geo.quat_conjugate(ee[3:]), ents[:, 3:])
-            rel = np.concatenate([(ents[:, :3] - ee[:3]) @ rot, np.where(q[:, 3:] < 0, -q, q)], axis=1)
+            rel = np.concatenate([(ents[:, :3] - ee[:3]) @ rot, geo.quat_hemisphere(q, spec.OBJECT_QUAT_REF)], axis=1)
         state = spec.pack_state(ee, self.gripper_state(), rel)
         if not np.all(np.isfinite(state)):
             raise SimulationError(
