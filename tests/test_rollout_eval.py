@@ -167,3 +167,16 @@ def test_recorded_assisted_episode_replays_and_marks_who_drove(task, tiny_checkp
     # The stored simulator states reproduce the stored state vectors.
     for t in (0, len(ep) // 2, len(ep) - 1):
         np.testing.assert_allclose(task.set_sim_state(ep.sim_states[t]), ep.state_vec[t], atol=1e-9)
+
+
+def test_forecast_quality_measures_model_and_both_baselines_on_the_same_cuts(task, tiny_checkpoint):
+    from assistive_teleop.eval.forecast_quality import evaluate_forecasts
+
+    eps = [run_expert_episode(task, make_expert("stack", s), s, max_steps=90) for s in (40, 41, 42)]
+    out = evaluate_forecasts(Forecaster.load(tiny_checkpoint), eps[:2], eps[2:], stride=30)
+    assert out["cuts"] == len(range(10, 90 - 10, 30))
+    for name in ("model", "constant_velocity", "nearest_neighbour"):
+        assert 0.0 < out[name]["ade_m"] < 1.0 and out[name]["fde_m"] >= 0.0
+    # Retrieval from the same demonstrations it is tested on is exact: a check that it really retrieves.
+    exact = evaluate_forecasts(Forecaster.load(tiny_checkpoint), eps[2:], eps[2:], stride=30)
+    assert exact["nearest_neighbour"]["ade_m"] < 1e-9

@@ -11,6 +11,7 @@ import tyro
 from assistive_teleop.collect import CollectConfig
 from assistive_teleop.data.commands import ExportLerobotCommand, ImportRobomimicCommand, InspectCommand
 from assistive_teleop.eval.command import EvalCommand
+from assistive_teleop.eval.forecast_quality import ForecastQualityCommand
 from assistive_teleop.reproduce import ReproduceCommand
 from assistive_teleop.train.command import FinetuneCommand, TrainCommand
 from assistive_teleop.ui.app import AppConfig
@@ -90,6 +91,13 @@ def reproduce(cfg: Annotated[ReproduceCommand, tyro.conf.OmitArgPrefixes]) -> No
     run_reproduce(cfg)
 
 
+def forecast_quality(cfg: Annotated[ForecastQualityCommand, tyro.conf.OmitArgPrefixes]) -> None:
+    """Forecast ADE/FDE on held-out episodes next to constant-velocity and nearest-neighbour baselines."""
+    from assistive_teleop.eval.forecast_quality import forecast_quality as run
+
+    run(cfg)
+
+
 def _commands() -> dict[str, Callable[..., Any]]:
     # Imports stay inside so that `assistive-teleop --help` does not load torch and robosuite.
     return {
@@ -103,6 +111,7 @@ def _commands() -> dict[str, Callable[..., Any]]:
         "eval": evaluate,
         "teleop": teleop,
         "reproduce": reproduce,
+        "forecast-quality": forecast_quality,
     }
 
 
