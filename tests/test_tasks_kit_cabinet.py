@@ -222,6 +222,14 @@ def test_kit_expert_lifts_the_hexagon(kit: KitHexagonTask) -> None:
     assert best > 0.02, f"the expert did not lift the hexagon (max rise {best:.3f} m)"
 
 
+def test_kit_episode_records_the_loose_criterion(kit: KitHexagonTask) -> None:
+    from assistive_teleop.experts import run_expert_episode
+
+    ep = run_expert_episode(kit, make_expert("kit_hexagon", seed=3), seed=3, max_steps=20)
+    assert ep.attrs["success_loose"] is False  # 20 steps in, the hexagon is still where it started
+    assert ep.success is False
+
+
 def test_drawer_expert_pulls(drawer: DrawerOpenTask) -> None:
     drawer.reset(100)
     expert = make_expert("drawer_open", seed=100)

@@ -83,4 +83,9 @@ def run_expert_episode(
         if success_at is not None and len(rec) >= success_at + settle_steps:
             break
     success = task.success()
-    return rec.finish(success, manual_time_s=len(rec) / 20.0, success_step=-1 if success_at is None else success_at)
+    return rec.finish(
+        success,
+        manual_time_s=len(rec) / 20.0,
+        success_step=-1 if success_at is None else success_at,
+        **task.episode_attrs(),
+    )

@@ -80,6 +80,10 @@ class Task(ABC):
     def success(self) -> bool:
         """Whether the task is solved in the current simulator state."""
 
+    def episode_attrs(self) -> dict[str, Any]:
+        """Extra per-episode facts recorded at the end of an episode (e.g. a second success criterion)."""
+        return {}
+
     def _placement_samplers(self) -> list[Any]:
         """The placement samplers whose random draws lay out a scene; they get the episode's generator."""
         sampler = getattr(self.env, "placement_initializer", None)

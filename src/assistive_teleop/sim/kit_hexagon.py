@@ -233,6 +233,9 @@ class KitHexagonTask(Task):
         """Strict: the hexagon is seated in its slot and the gripper has let go of it."""
         return hexagon_in_slot(self.hexagon_pose(), self.slot_pose()) and not self.hexagon_grasped()
 
+    def episode_attrs(self) -> dict[str, Any]:
+        return {"success_loose": self.success_loose()}
+
     def success_loose(self) -> bool:
         """The paper's loose criterion: the hexagon released next to (or in) the slot."""
         return hexagon_next_to_slot(self.hexagon_pose(), self.slot_pose()) and not self.hexagon_grasped()
