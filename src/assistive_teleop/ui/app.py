@@ -30,6 +30,7 @@ from assistive_teleop.ui.scene import ForecastOverlay, MujocoScene, TargetGhost,
 __all__ = ["AppConfig", "TeleopApp", "panel_markdown", "run_app"]
 
 log = logging.getLogger(__name__)
+GIZMO_SCALE = 0.18  # m: size of the target gizmo
 
 
 @dataclass(frozen=True)
@@ -205,16 +206,17 @@ class TeleopApp:
             if client is None:
                 return
             handle = client.scene.add_transform_controls(
-                "/target_gizmo", scale=0.18, position=v.target[:3], wxyz=wxyz(v.target[3:7]), depth_test=False
+                "/target_gizmo", scale=GIZMO_SCALE, position=v.target[:3], wxyz=wxyz(v.target[3:7]), depth_test=False
             )
             handle.on_update(self._gizmo_moved(want, handle))
             self._gizmo = (want, handle)
 
     def _gizmo_moved(self, cid: str, handle: Any) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
-            pose = gizmo_pose(handle.position, handle.wxyz)
+            sender = str(event.client_id) if event.client_id is not None else cid  # a forged message is refused
             try:
-                accepted = self.session.set_target(pose, cid)
+                pose = gizmo_pose(handle.position, handle.wxyz)
+                accepted = self.session.set_target(pose, sender)
             except TeleopInputError as e:
                 accepted = self.session.view().target
                 if event.client is not None:
