@@ -25,7 +25,8 @@ _GRASP = {
 def _holding(task: PickPlaceTask) -> bool:
     """The object sits between closed fingers (and is not lying at the bottom of the source bin)."""
     obj = task.object_pose()
-    return task.gripper_state() > 0.3 and float(np.linalg.norm(task.ee_pose()[:3] - obj[:3])) < 0.05
+    # Open reads ~0 on both robots; Sawyer closed on the 5 cm can reads 0.29.
+    return task.gripper_state() > 0.15 and float(np.linalg.norm(task.ee_pose()[:3] - obj[:3])) < 0.05
 
 
 class PickPlaceExpert(ScriptedExpert):
