@@ -12,9 +12,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import msgspec
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from assistive_teleop.data.store import EpisodeStore
 from assistive_teleop.experts import make_expert, run_expert_episode
@@ -24,8 +24,8 @@ from assistive_teleop.sim import make_task
 from assistive_teleop.teleop.session import ForecastPolicy, Mode, SessionConfig, TeleopSession
 from assistive_teleop.train.loop import train
 from assistive_teleop.train.presets import TINY
-from assistive_teleop.ui.app import TeleopApp
-from assistive_teleop.ui.scene import wxyz
+from assistive_teleop.ui.app import GIZMO_SCALE, TeleopApp
+from assistive_teleop.ui.scene import xyzw
 
 CHROMIUM = "/usr/bin/chromium"
 pytestmark = [
@@ -55,6 +55,14 @@ def _pixels(png: bytes) -> np.ndarray:
 
     bgr = cv2.imdecode(np.frombuffer(png, dtype=np.uint8), cv2.IMREAD_COLOR)
     return bgr[:, :, ::-1].astype(np.int32)  # (H, W, 3) RGB
+
+
+def _project(camera, point: np.ndarray, box: dict[str, float]) -> tuple[float, float]:
+    """Page coordinates of world ``point`` in the client's view (viser cameras: OpenCV axes, vertical fov)."""
+    R = Rotation.from_quat(xyzw(camera.wxyz)).as_matrix()  # camera to world
+    pc = R.T @ (np.asarray(point) - camera.position)
+    f = 0.5 * box["height"] / np.tan(0.5 * camera.fov)
+    return box["x"] + 0.5 * box["width"] + f * pc[0] / pc[2], box["y"] + 0.5 * box["height"] + f * pc[1] / pc[2]
 
 
 def _yellowish(rgb: np.ndarray) -> int:
@@ -99,8 +107,6 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
                 args=["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"],
             )
             page = browser.new_page(viewport={"width": 1280, "height": 800})
-            ws: dict[str, object] = {}
-            page.route_web_socket(re.compile(r"^ws://"), lambda route: ws.setdefault("server", route.connect_to_server()))
             page.goto(app.url)
             page.wait_for_selector("canvas", timeout=60_000)
             _wait(lambda: session.controller is not None, "the page to connect")
@@ -111,43 +117,62 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
                 button.dispatch_event("click")  # the "software WebGL rendering" notice of headless Chromium
             _wait(lambda: len(session.rec) >= 80, "the scene to fade in and the robot to move")
             session.pause()  # a still frame: nothing redraws while we compare screenshots
-            time.sleep(2.0)
+            time.sleep(1.0)
             shots["robot"] = page.screenshot()
+            # Both paths on their own: the robot and the ghost hidden (nothing can occlude), the camera close.
+            v = session.view()
+            assert v.forecast_ee is not None
+            centre = np.concatenate([v.forecast_ee, v.past_ee[-20:]]).mean(axis=0)
+            camera = next(iter(app.server.get_clients().values())).camera
+            camera.position = tuple(centre + np.array([0.12, -0.25, 0.2]))
+            camera.look_at = tuple(centre)  # after position: setting the position moves look_at along
+            app.mj.set_visible(False)
+            app.ghost.frame.visible = False
+            time.sleep(2.0)
+            paths = page.screenshot()
             app.overlay.set_visible(False)
             time.sleep(1.0)
-            no_paths = page.screenshot()
+            nothing = page.screenshot()
             app.overlay.set_visible(True)
-            app.mj.set_visible(False)
-            time.sleep(1.0)
-            no_scene = page.screenshot()
             app.mj.set_visible(True)
+            app.ghost.frame.visible = True
+            time.sleep(1.0)
+            scene = page.screenshot()
             if SHOTS:
                 Path(SHOTS).mkdir(parents=True, exist_ok=True)
-                for name, png in (("robot", shots["robot"]), ("no_paths", no_paths), ("no_scene", no_scene)):
+                for name, png in (("paths", paths), ("nothing", nothing), ("scene", scene)):
                     (Path(SHOTS) / f"check_{name}.png").write_bytes(png)
-            full, bare, empty = _pixels(shots["robot"]), _pixels(no_paths), _pixels(no_scene)
+            with_paths, without, full = _pixels(paths), _pixels(nothing), _pixels(scene)
             # the paths are drawn in EXECUTED_COLOR (yellow) and FORECAST_COLOR (blue)
-            assert _yellowish(full) > _yellowish(bare) + 30, "no yellow executed path on screen"
-            assert _bluish(full) > _bluish(bare) + 30, "no blue forecast path on screen"
-            changed = np.mean(np.any(np.abs(full - empty) > 30, axis=-1))
+            assert _yellowish(with_paths) > _yellowish(without) + 20, "no yellow executed path on screen"
+            assert _bluish(with_paths) > _bluish(without) + 20, "no blue forecast path on screen"
+            changed = np.mean(np.any(np.abs(full - with_paths) > 30, axis=-1))
             assert changed > 0.05, f"the MuJoCo scene covers only {changed:.1%} of the view"
+            camera.position = tuple(app.server.initial_camera.position)
+            camera.look_at = tuple(app.server.initial_camera.look_at)
+            time.sleep(1.0)
             session.resume()
 
             # ---- take over, move the gizmo, hand back, save -------------------------------------------------
             page.get_by_role("button", name="Take over (T)").click()
             _wait(lambda: session.mode is Mode.HUMAN and app._gizmo is not None, "human mode with a gizmo")
             n_robot = len(session.rec)
-            goal = session.view().target.copy()
-            goal[:3] += [0.0, 0.04, 0.06]
-            # What the page sends while the gizmo is dragged (viser's TransformControlsUpdateMessage).
-            msg = {
-                "type": "TransformControlsUpdateMessage",
-                "name": "/target_gizmo",
-                "wxyz": [float(x) for x in wxyz(goal[3:])],
-                "position": [float(x) for x in goal[:3]],
-                "owner": session.controller,
-            }
-            ws["server"].send(msgspec.msgpack.encode(msg))  # type: ignore[attr-defined]
+            # Drag the gizmo's x arrow by 4 cm with the mouse, as a person would.
+            start = session.view().target.copy()
+            axis = Rotation.from_quat(start[3:]).as_matrix()[:, 0]  # the gizmo's x axis in the world
+            box = page.locator("canvas").first.bounding_box()
+            assert box is not None
+            grab = start[:3] + 0.6 * GIZMO_SCALE * axis
+            a = _project(camera, grab, box)
+            b = _project(camera, grab + 0.04 * axis, box)
+            page.mouse.move(*a)
+            page.mouse.down()
+            for k in range(1, 11):
+                page.mouse.move(a[0] + (b[0] - a[0]) * k / 10, a[1] + (b[1] - a[1]) * k / 10)
+                time.sleep(0.05)
+            page.mouse.up()
+            _wait(lambda: float((session._human_goal[:3] - start[:3]) @ axis) > 0.02, "the gizmo drag", timeout=30)
+            goal = session._human_goal.copy()
             _wait(lambda: np.allclose(session.view().target[:3], goal[:3], atol=1e-6), "the arm target to reach it")
             page.get_by_role("button", name=re.compile(r"Gripper: close")).click()
             _wait(lambda: session.view().gripper_cmd == 1.0, "the gripper toggle")
@@ -176,7 +201,7 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
     human = np.flatnonzero(modes == 1)
     assert human[0] >= 30 and len(human) >= 25 and modes[-1] == 0
     assert np.all(np.diff(human) == 1), "one intervention: its steps are contiguous"
-    # the steps the test drove: the human target reached the gizmo pose and the gripper closed
+    # the steps the test drove: the human target reached the dragged gizmo pose and the gripper closed
     np.testing.assert_allclose(ep.action_vec[human[-1], :3], goal[:3], atol=1e-6)
     assert ep.action_vec[human[-1], 7] == 1.0
     assert ep.attrs["manual_time_s"] == pytest.approx(len(human) * 0.05)
