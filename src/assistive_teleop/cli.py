@@ -13,6 +13,7 @@ from assistive_teleop.data.commands import ExportLerobotCommand, ImportRobomimic
 from assistive_teleop.eval.command import EvalCommand
 from assistive_teleop.eval.forecast_quality import ForecastQualityCommand
 from assistive_teleop.reproduce import ReproduceCommand
+from assistive_teleop.train.card import CardCommand
 from assistive_teleop.train.command import FinetuneCommand, TrainCommand
 from assistive_teleop.ui.app import AppConfig
 
@@ -37,14 +38,16 @@ def collect(cfg: Annotated[CollectConfig, tyro.conf.OmitArgPrefixes]) -> None:
 
 def train(cfg: Annotated[TrainCommand, tyro.conf.OmitArgPrefixes]) -> None:
     """Train the forecaster on episode stores (OUT/best is the checkpoint to use; re-run to resume)."""
-    from assistive_teleop.train.command import run_train
+    from assistive_teleop.train.card import CardCommand
+from assistive_teleop.train.command import run_train
 
     run_train(cfg)
 
 
 def finetune(cfg: Annotated[FinetuneCommand, tyro.conf.OmitArgPrefixes]) -> None:
     """Fine-tune a pretrained forecaster (--init) on a task's episode stores."""
-    from assistive_teleop.train.command import run_finetune
+    from assistive_teleop.train.card import CardCommand
+from assistive_teleop.train.command import run_finetune
 
     run_finetune(cfg)
 
@@ -98,6 +101,13 @@ def forecast_quality(cfg: Annotated[ForecastQualityCommand, tyro.conf.OmitArgPre
     run(cfg)
 
 
+def card(cfg: Annotated[CardCommand, tyro.conf.OmitArgPrefixes]) -> None:
+    """Write a checkpoint's MODEL_CARD.md: the command, data and seed that made it, and what it scores."""
+    from assistive_teleop.train.card import write_model_card
+
+    print(write_model_card(cfg))
+
+
 def _commands() -> dict[str, Callable[..., Any]]:
     # Imports stay inside so that `assistive-teleop --help` does not load torch and robosuite.
     return {
@@ -112,6 +122,7 @@ def _commands() -> dict[str, Callable[..., Any]]:
         "teleop": teleop,
         "reproduce": reproduce,
         "forecast-quality": forecast_quality,
+        "card": card,
     }
 
 
