@@ -38,16 +38,14 @@ def collect(cfg: Annotated[CollectConfig, tyro.conf.OmitArgPrefixes]) -> None:
 
 def train(cfg: Annotated[TrainCommand, tyro.conf.OmitArgPrefixes]) -> None:
     """Train the forecaster on episode stores (OUT/best is the checkpoint to use; re-run to resume)."""
-    from assistive_teleop.train.card import CardCommand
-from assistive_teleop.train.command import run_train
+    from assistive_teleop.train.command import run_train
 
     run_train(cfg)
 
 
 def finetune(cfg: Annotated[FinetuneCommand, tyro.conf.OmitArgPrefixes]) -> None:
     """Fine-tune a pretrained forecaster (--init) on a task's episode stores."""
-    from assistive_teleop.train.card import CardCommand
-from assistive_teleop.train.command import run_finetune
+    from assistive_teleop.train.command import run_finetune
 
     run_finetune(cfg)
 
