@@ -117,8 +117,8 @@ class TeleopApp:
         s.set_up_direction("+z")
         s.configure_default_lights(enabled=True, cast_shadow=self.shadows)  # shadows cost software WebGL dearly
         s.add_grid("/grid", width=4.0, height=4.0, cell_size=0.1, position=(0.0, 0.0, 0.001), visible=False)
-        self.server.initial_camera.position = (0.85, -0.85, 1.35)
-        self.server.initial_camera.look_at = (-0.1, 0.0, 0.85)
+        self.server.initial_camera.position = (0.62, -0.66, 1.22)
+        self.server.initial_camera.look_at = (0.0, 0.0, 0.88)
         self.mj = self.session.read_sim(lambda m, d: MujocoScene(s, m))
         v = self.session.view()
         self.ghost = self.session.read_sim(lambda m, d: TargetGhost(s, m, d, self.session.task.ee_pose()))
