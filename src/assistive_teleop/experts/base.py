@@ -184,6 +184,6 @@ def down_grasp_quat(task: Task, yaw: float, symmetry: float = np.pi / 2) -> Floa
     return geo.quat_multiply(geo.quat_from_yaw(best), down)
 
 
-# Grip site pointing straight down with the fingers closing along world y (the Panda's home orientation,
-# squared up): x axis along world x, z axis pointing down.
+# Grip site pointing straight down (the Panda's home orientation, squared up): x axis along world x, z axis
+# pointing down; the fingers close along the site's x axis, i.e. world x at yaw 0.
 _DOWN_QUAT = geo.quat_canonical(np.array([1.0, 0.0, 0.0, 0.0]))
