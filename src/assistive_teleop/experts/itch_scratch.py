@@ -30,24 +30,24 @@ SAFE_Z = MATTRESS_TOP + 0.24  # carry height of the hand, above every body part 
 # Per itch location: (yaw of the tool's pointing direction in degrees, downward pitch in degrees).
 # Yaw 0: the tool points away from the robot (handle towards it); yaw 90: it points towards the head.
 APPROACH: dict[str, tuple[float, float]] = {
-    "forehead": (0.0, 30.0),
-    "chest": (0.0, 30.0),
-    "belly": (0.0, 30.0),
-    "left_shoulder": (90.0, 30.0),
-    "right_shoulder": (0.0, 30.0),
-    "left_upper_arm": (90.0, 30.0),
-    "right_upper_arm": (0.0, 30.0),
-    "right_upper_arm_side": (0.0, 0.0),
-    "left_forearm": (90.0, 30.0),
-    "right_forearm": (0.0, 30.0),
-    "left_hand": (90.0, 30.0),
-    "right_hand": (0.0, 30.0),
-    "left_thigh": (90.0, 30.0),
-    "right_thigh": (0.0, 30.0),
-    "right_hip_side": (0.0, 0.0),
-    "left_shin": (90.0, 30.0),
-    "right_shin": (0.0, 30.0),
-    "left_sole": (0.0, 0.0),
+    "forehead": (0.0, 0.0),
+    "chest": (0.0, 0.0),
+    "belly": (0.0, 0.0),
+    "left_knee": (0.0, 0.0),
+    "right_shoulder": (0.0, 0.0),
+    "left_upper_arm": (90.0, 0.0),
+    "right_upper_arm": (0.0, 0.0),
+    "right_elbow": (0.0, 0.0),
+    "left_forearm": (90.0, 0.0),
+    "right_forearm": (0.0, 0.0),
+    "left_hand": (90.0, 0.0),
+    "right_hand": (0.0, 0.0),
+    "left_thigh": (0.0, 0.0),
+    "right_thigh": (0.0, 0.0),
+    "right_knee": (0.0, 0.0),
+    "left_shin": (90.0, 0.0),
+    "right_shin": (0.0, 0.0),
+    "left_sole": (0.0, 0.0),  # the hand between the feet
     "right_sole": (0.0, 0.0),
 }
 
@@ -140,7 +140,7 @@ class ItchScratchExpert(ScriptedExpert):
         pick = [
             Segment("approach", above_tool, OPEN, speed=fast, tol=0.01, curve=0.03),
             Segment("descend", at_tool, OPEN, speed=slow, tol=0.005),
-            Segment("grasp", at_tool, CLOSE, speed=slow, dwell=float(r.uniform(0.4, 0.6))),
+            Segment("grasp", at_tool, CLOSE, speed=slow, dwell=float(r.uniform(0.4, 0.6)), track=False),
             Segment("lift", lifted, CLOSE, speed=slow * 2, tol=0.02, track=False),
         ]
         scratch = [

@@ -64,7 +64,7 @@ SCENE = HumanoidScene(
     table_full_size=(0.8, 0.8, 0.05),
     figure=FIGURE,
     figure_name=FIGURE_NAME,
-    figure_pos=(-0.1, 0.6, 0.0),
+    figure_pos=(0.0, 0.6, 0.0),
     figure_offset=(0.075, 0.075),
     # Mug +-5 cm along x, straw leaning towards the person (+y) +-30 deg.
     placement=Placement(x_range=(0.0, 0.1), y_range=(0.1, 0.1), yaw_range=(np.pi / 3, 2 * np.pi / 3)),

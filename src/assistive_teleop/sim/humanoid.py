@@ -126,29 +126,30 @@ def _body_parts(z0: float) -> list[Part]:
         Part("head", "sphere", (0.0, 0.575, 0.09), size=(0.09, 0, 0)),
     ]
     for side, sx in (("left", 1.0), ("right", -1.0)):
+        # Arms along the sides, legs a little apart (feet 35 cm apart): room for a hand between the feet.
         parts += [
             Part(
                 f"{side}_upper_arm",
                 "capsule",
-                (sx * 0.19, 0.36, 0.045),
-                (sx * 0.20, 0.10, 0.045),
+                (sx * 0.20, 0.36, 0.045),
+                (sx * 0.22, 0.10, 0.045),
                 (0.045, 0, 0),
                 CLOTHES,
             ),
-            Part(f"{side}_forearm", "capsule", (sx * 0.20, 0.09, 0.04), (sx * 0.20, -0.15, 0.04), (0.04, 0, 0)),
-            Part(f"{side}_hand", "capsule", (sx * 0.20, -0.18, 0.03), (sx * 0.20, -0.25, 0.03), (0.03, 0, 0)),
+            Part(f"{side}_forearm", "capsule", (sx * 0.22, 0.09, 0.04), (sx * 0.23, -0.15, 0.04), (0.04, 0, 0)),
+            Part(f"{side}_hand", "capsule", (sx * 0.23, -0.18, 0.03), (sx * 0.23, -0.25, 0.03), (0.03, 0, 0)),
             Part(
                 f"{side}_thigh",
                 "capsule",
                 (sx * 0.085, -0.03, 0.07),
-                (sx * 0.085, -0.40, 0.065),
+                (sx * 0.13, -0.40, 0.065),
                 (0.065, 0, 0),
                 TROUSERS,
             ),
             Part(
-                f"{side}_shin", "capsule", (sx * 0.085, -0.42, 0.05), (sx * 0.085, -0.74, 0.05), (0.05, 0, 0), TROUSERS
+                f"{side}_shin", "capsule", (sx * 0.133, -0.42, 0.05), (sx * 0.17, -0.74, 0.05), (0.05, 0, 0), TROUSERS
             ),
-            Part(f"{side}_foot", "capsule", (sx * 0.085, -0.785, 0.04), (sx * 0.085, -0.785, 0.16), (0.035, 0, 0)),
+            Part(f"{side}_foot", "capsule", (sx * 0.175, -0.785, 0.04), (sx * 0.175, -0.785, 0.16), (0.035, 0, 0)),
         ]
     return [replace(p, a=(p.a[0], p.a[1], p.a[2] + z0), b=(p.b[0], p.b[1], p.b[2] + z0)) for p in parts]
 
@@ -156,27 +157,27 @@ def _body_parts(z0: float) -> list[Part]:
 def lying_supine(scale: float = 0.72) -> Figure:
     """A figure lying on its back, head towards +y, left side towards +x; root on the bed under the pelvis.
 
-    Its 19 itch locations (on the upper surfaces, the near (right) side and the soles) are reachable from above
+    Its 19 itch locations (on the upper surfaces and the soles) are reachable from above
     or from the side by a tool tip.
     """
     parts = {p.name: p.scaled(scale) for p in _body_parts(z0=0.002 / scale)}
-    up, out_r, sole = (0.0, 0.0, 1.0), (-1.0, 0.0, 0.0), (0.0, -1.0, 0.0)
+    up, sole = (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)
     points = [
         _surface(parts, "forehead", "head", 0.0, (0.0, 0.45, 0.89)),
         _surface(parts, "chest", "torso", 0.85, up),
         _surface(parts, "belly", "torso", 0.15, up),
-        _surface(parts, "left_shoulder", "shoulders", 0.9, up),
+        _surface(parts, "left_knee", "left_thigh", 0.97, up),
         _surface(parts, "right_shoulder", "shoulders", 0.1, up),
         _surface(parts, "left_upper_arm", "left_upper_arm", 0.5, up),
         _surface(parts, "right_upper_arm", "right_upper_arm", 0.5, up),
-        _surface(parts, "right_upper_arm_side", "right_upper_arm", 0.45, out_r),
+        _surface(parts, "right_elbow", "right_upper_arm", 0.95, up),
         _surface(parts, "left_forearm", "left_forearm", 0.5, up),
         _surface(parts, "right_forearm", "right_forearm", 0.5, up),
         _surface(parts, "left_hand", "left_hand", 0.5, up),
         _surface(parts, "right_hand", "right_hand", 0.5, up),
         _surface(parts, "left_thigh", "left_thigh", 0.5, up),
         _surface(parts, "right_thigh", "right_thigh", 0.5, up),
-        _surface(parts, "right_hip_side", "right_thigh", 0.1, out_r),
+        _surface(parts, "right_knee", "right_thigh", 0.97, up),
         _surface(parts, "left_shin", "left_shin", 0.5, up),
         _surface(parts, "right_shin", "right_shin", 0.5, up),
         _surface(parts, "left_sole", "left_foot", 0.4, sole),
@@ -240,9 +241,9 @@ def _wheelchair_parts() -> list[Part]:
             Part(
                 f"chair_{side}_wheel",
                 "cylinder",
-                (sx * 0.29, 0.08, 0.30),
-                (sx * 0.31, 0.08, 0.30),
-                (0.299, 0, 0),
+                (sx * 0.29, 0.08, 0.25),
+                (sx * 0.31, 0.08, 0.25),
+                (0.249, 0, 0),
                 CHAIR_FRAME,
             ),
             Part(f"chair_{side}_armrest", "box", (sx * 0.26, 0.02, 0.67), size=(0.025, 0.17, 0.015), rgba=CHAIR_CLOTH),

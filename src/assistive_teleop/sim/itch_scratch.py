@@ -3,8 +3,8 @@
 The figure (sim/humanoid.py) lies on its back on a mattress on the table, head towards +y; the tool (a box
 handle with a ball head) lies on the bare table between the robot and the bed. One of 19 itch locations is
 active per scene: location ``seed % 19`` (so 57 consecutive seeds give every location exactly 3 times), shown
-as a small red marker. Success: the tool head touches the body part that carries the itch, with its centre
-within ``SUCCESS_RADIUS`` of the itch, continuously for ``DWELL_S``.
+as a small red marker. Success: the tool head touches the body, with its centre within ``SUCCESS_RADIUS``
+of the itch, continuously for ``DWELL_S``.
 
 The dwell is per-step state: ``step()`` counts the consecutive control steps that meet the condition.
 It is not part of the flattened simulator state; ``set_sim_state`` and ``reset`` restart it at zero (use
@@ -69,14 +69,14 @@ def _tool() -> Any:
         geom_names=["handle", "head"],
         geom_rgbas=[[0.55, 0.35, 0.2, 1.0], [0.95, 0.85, 0.3, 1.0]],
         geom_frictions=[[1.2, 0.005, 0.0001], [0.8, 0.005, 0.0001]],
-        density=400.0,
+        density=700.0,
         locations_relative_to_center=True,
     )
 
 
 def _fixtures() -> tuple[str, ...]:
     mattress = (
-        '<body name="bed_mattress" pos="-0.045 0.06 0.77">'
+        '<body name="bed_mattress" pos="-0.045 0.1 0.77">'
         '<geom name="bed_mattress_collision" type="box" size="0.225 0.72 0.02" group="0" rgba="0.85 0.9 0.95 1"/>'
         '<geom name="bed_mattress_visual" type="box" size="0.225 0.72 0.02" group="1" rgba="0.85 0.9 0.95 1" '
         'contype="0" conaffinity="0"/>'
@@ -98,7 +98,7 @@ SCENE = HumanoidScene(
     table_full_size=TABLE,
     figure=FIGURE,
     figure_name=FIGURE_NAME,
-    figure_pos=(-0.04, 0.09, MATTRESS_TOP),
+    figure_pos=(-0.04, 0.13, MATTRESS_TOP),
     figure_offset=(0.05, 0.05),
     # Tool along world y (head towards +y), +-5 cm along y.
     placement=Placement(
@@ -153,7 +153,7 @@ class ItchScratchTask(Task):
             m.site_rgba[sid, 3] = 1.0 if i == itch_index(self.seed) else 0.0
         self._itch_site = self._site_ids[itch_index(self.seed)]
         self._head_geom = m.geom_name2id("scratch_tool_head")
-        self._part_geom = self.env.figure_geom_ids[self.itch_part]
+        self._figure_geoms = set(self.env.figure_geom_ids.values())
         self._dwell_steps = 0
 
     def tool_pose(self) -> FloatArray:
@@ -183,15 +183,20 @@ class ItchScratchTask(Task):
 
     # ---- success ----------------------------------------------------------------------------------------------
 
-    def head_touches_itch_part(self) -> bool:
+    def head_touches_body(self) -> bool:
+        """Whether the tool's head is in contact with the figure (any part: near a joint, such as the
+        shoulder under the chest, the skin around the itch belongs to more than one capsule)."""
         data = self.env.sim.data
-        pair = {self._head_geom, self._part_geom}
-        return any({int(data.contact[i].geom1), int(data.contact[i].geom2)} == pair for i in range(data.ncon))
+        for i in range(data.ncon):
+            pair = (int(data.contact[i].geom1), int(data.contact[i].geom2))
+            if self._head_geom in pair and (pair[0] in self._figure_geoms or pair[1] in self._figure_geoms):
+                return True
+        return False
 
     def condition_met(self) -> bool:
-        """The instantaneous success condition: head on the itch's body part, centre within the radius."""
+        """The instantaneous success condition: the head touches the body with its centre near the itch."""
         near = float(np.linalg.norm(self.tool_tip() - self.itch_pose()[:3])) < SUCCESS_RADIUS
-        return near and self.head_touches_itch_part()
+        return near and self.head_touches_body()
 
     def step(self, action: NDArray[np.floating]) -> FloatArray:
         state = super().step(action)

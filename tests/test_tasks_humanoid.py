@@ -1,0 +1,252 @@
+"""Tasks F (itch_scratch) and G (drinking): construction, determinism, success checks, physics, experts."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from assistive_teleop import geometry as geo
+from assistive_teleop import spec
+from assistive_teleop.experts import make_expert
+from assistive_teleop.sim import make_task
+from assistive_teleop.sim.drinking import DWELL_S as DRINK_DWELL
+from assistive_teleop.sim.drinking import STRAW_TIP, DrinkingTask
+from assistive_teleop.sim.humanoid import figure_mjcf, lying_supine, seated_in_wheelchair
+from assistive_teleop.sim.itch_scratch import DWELL_S as ITCH_DWELL
+from assistive_teleop.sim.itch_scratch import ITCH_LOCATIONS, TOOL_HEAD_RADIUS, TOOL_TIP, ItchScratchTask, itch_index
+
+
+@pytest.fixture(scope="module")
+def itch() -> ItchScratchTask:
+    task = make_task("itch_scratch", seed=17)
+    assert isinstance(task, ItchScratchTask)
+    return task
+
+
+@pytest.fixture(scope="module")
+def drink() -> DrinkingTask:
+    task = make_task("drinking", seed=3)
+    assert isinstance(task, DrinkingTask)
+    return task
+
+
+# ---- the humanoid model ----------------------------------------------------------------------------------------
+
+
+def test_humanoid_has_19_itch_locations_with_the_left_sole_and_a_mouth() -> None:
+    lying = lying_supine()
+    names = [p.name for p in lying.points]
+    assert len(names) == len(set(names)) == 19
+    assert "left_sole" in names
+    sole = lying.point("left_sole")
+    assert sole.normal == pytest.approx((0.0, -1.0, 0.0))  # lying head to +y: the sole faces -y
+    assert sole.pos[0] > 0  # the figure's left side is towards +x
+    assert seated_in_wheelchair().point("mouth").normal[1] < 0  # facing -y
+
+
+def test_humanoid_mjcf_gives_every_geom_a_group() -> None:
+    import xml.etree.ElementTree as ET
+
+    body = ET.fromstring(figure_mjcf("p", lying_supine(), (0.0, 0.0, 0.0)))
+    geoms = body.findall(".//geom")
+    assert geoms and all(g.get("group") in ("0", "1") for g in geoms)
+    visual = [g for g in geoms if g.get("group") == "1"]
+    assert all(g.get("contype") == "0" and g.get("conaffinity") == "0" for g in visual)
+    assert [j.get("type") for j in body.findall("joint")] == ["slide", "slide"]  # planar offset only
+
+
+# ---- construction and determinism ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["itch_scratch", "drinking"])
+def test_task_is_registered_and_observes_two_entities(name: str) -> None:
+    task = make_task(name, seed=5)
+    try:
+        state = task.observe()
+        assert state.shape == (spec.STATE_DIM,)
+        assert task.object_mask.tolist() == [True, True, False, False]
+        assert task.entity_poses().shape == (2, 7)
+        assert not task.success()
+    finally:
+        task.close()
+
+
+def test_itch_location_is_seed_mod_19(itch: ItchScratchTask) -> None:
+    assert [itch_index(s) for s in (0, 18, 19, 17 + 57)] == [0, 18, 0, 17]
+    itch.reset(17)
+    assert itch.itch == ITCH_LOCATIONS[17] == "left_sole"
+    counts = np.bincount([itch_index(s) for s in range(1000, 1057)], minlength=19)
+    assert counts.tolist() == [3] * 19
+
+
+@pytest.mark.parametrize("fixture", ["itch", "drink"])
+def test_scene_is_a_function_of_the_seed(fixture: str, request: pytest.FixtureRequest) -> None:
+    task = request.getfixturevalue(fixture)
+    a = task.reset(11)
+    sim_a = task.get_sim_state()
+    b = task.reset(12)
+    c = task.reset(11)
+    np.testing.assert_array_equal(a, c)
+    np.testing.assert_array_equal(sim_a, task.get_sim_state())
+    assert not np.allclose(a, b)
+
+
+def test_randomisation_ranges(itch: ItchScratchTask, drink: DrinkingTask) -> None:
+    tool_y, fig_itch, mug_x, mug_yaw, fig_drink = [], [], [], [], []
+    for s in range(8):
+        itch.reset(s)
+        tool_y.append(itch.tool_pose()[1])
+        fig_itch.append(itch.sim.data.qpos[itch.env.figure_qpos_idx].copy())
+        drink.reset(s)
+        mug_x.append(drink.mug_pose()[0])
+        mug_yaw.append(float(geo.yaw_of(drink.mug_pose()[3:])))
+        fig_drink.append(drink.sim.data.qpos[drink.env.figure_qpos_idx].copy())
+    assert np.ptp(tool_y) > 0.01 and np.all(np.abs(np.array(tool_y) + 0.1) <= 0.05 + 1e-9)
+    assert np.all(np.abs(fig_itch) <= 0.05 + 1e-9) and np.ptp(np.array(fig_itch)[:, 0]) > 0.01
+    assert np.all(np.abs(np.array(mug_x) - 0.05) <= 0.05 + 1e-9)
+    assert np.all(np.abs(np.array(mug_yaw) - np.pi / 2) <= np.pi / 6 + 1e-6) and np.ptp(mug_yaw) > 0.1
+    assert np.all(np.abs(fig_drink) <= 0.075 + 1e-9)
+
+
+# ---- success on hand-placed states -----------------------------------------------------------------------------
+
+
+def _set_free_body(task: ItchScratchTask | DrinkingTask, pos: np.ndarray, quat_xyzw: np.ndarray) -> None:
+    joint = task.env.object.joints[0]
+    task.sim.data.set_joint_qpos(joint, np.concatenate([pos, np.roll(quat_xyzw, 1)]))
+    task.sim.data.set_joint_qvel(joint, np.zeros(6))
+
+
+def _hold_for(task: ItchScratchTask | DrinkingTask, seconds: float, place: Callable[[], None]) -> list[bool]:
+    """Step the task with the arm held still and the object held in place (gravity compensated, re-placed
+    before every step), as if a hand held it there."""
+    gravcomp = task.sim.model._model.body_gravcomp
+    body = task.env.object_body_id
+    out = []
+    gravcomp[body] = 1.0
+    try:
+        for _ in range(round(seconds * 20)):
+            place()
+            task.sim.forward()
+            task.step(task.hold_action())
+            out.append(task.success())
+    finally:
+        gravcomp[body] = 0.0
+    return out
+
+
+def _tool_at_itch(task: ItchScratchTask, lift: float) -> Callable[[], None]:
+    pose = task.itch_pose()
+    normal = geo.quat_rotate(pose[3:], np.array([0.0, 0.0, 1.0]))
+    tip = pose[:3] + normal * (TOOL_HEAD_RADIUS - 0.002 + lift)
+    quat = geo.quat_from_yaw(0.0)  # tool pointing +x, its handle towards the robot
+    centre = tip - geo.quat_rotate(quat, TOOL_TIP)
+    return lambda: _set_free_body(task, centre, quat)
+
+
+def test_itch_success_needs_contact_for_the_dwell(itch: ItchScratchTask) -> None:
+    itch.reset(1)  # chest
+    assert itch.itch == "chest"
+    flags = _hold_for(itch, ITCH_DWELL + 0.2, _tool_at_itch(itch, lift=0.0))
+    assert itch.condition_met() and itch.head_touches_body()
+    assert not flags[0] and flags[-1]  # not at once: only after the dwell
+    assert flags.index(True) == pytest.approx(ITCH_DWELL * 20 - 1, abs=1)
+
+
+def test_itch_failure_when_hovering_or_after_a_state_restore(itch: ItchScratchTask) -> None:
+    itch.reset(1)
+    flags = _hold_for(itch, ITCH_DWELL + 0.2, _tool_at_itch(itch, lift=0.02))  # 2 cm above the skin: no contact
+    assert not any(flags)
+    assert np.linalg.norm(itch.tool_tip() - itch.itch_pose()[:3]) < 0.05
+    _hold_for(itch, ITCH_DWELL + 0.2, _tool_at_itch(itch, lift=0.0))
+    assert itch.success()
+    itch.set_sim_state(itch.get_sim_state())
+    assert not itch.success() and itch.dwell_s == 0.0  # the dwell is per-step state and restarts
+
+
+def _mug_at_mouth(task: DrinkingTask, tilt: float) -> Callable[[], None]:
+    mouth = task.mouth_pose()
+    normal = geo.quat_rotate(mouth[3:], np.array([0.0, 0.0, 1.0]))
+    quat = geo.quat_multiply(geo.quat_from_rotvec(np.array([tilt, 0.0, 0.0])), geo.quat_from_yaw(np.pi / 2))
+    centre = mouth[:3] + normal * 0.01 - geo.quat_rotate(quat, STRAW_TIP)
+    return lambda: _set_free_body(task, centre, quat)
+
+
+def test_drinking_success_needs_an_upright_mug_for_the_dwell(drink: DrinkingTask) -> None:
+    drink.reset(3)
+    flags = _hold_for(drink, DRINK_DWELL + 0.2, _mug_at_mouth(drink, tilt=0.0))
+    assert np.linalg.norm(drink.straw_tip() - drink.mouth_pose()[:3]) < 0.02
+    assert not flags[0] and flags[-1]
+    drink.reset(3)
+    flags = _hold_for(drink, DRINK_DWELL + 0.2, _mug_at_mouth(drink, tilt=0.6))  # tipped by 34 deg
+    assert not any(flags) and drink.mug_tilt() > 0.5
+
+
+# ---- physics sanity --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("fixture", ["itch", "drink"])
+def test_five_seconds_idle_nothing_moves_or_sinks(fixture: str, request: pytest.FixtureRequest) -> None:
+    task = request.getfixturevalue(fixture)
+    task.reset(4)
+    obj0 = task.sim.data.body_xpos[task.env.object_body_id].copy()
+    fig0 = task.sim.data.qpos[task.env.figure_qpos_idx].copy()
+    for _ in range(100):
+        task.step(task.hold_action())
+    obj1 = task.sim.data.body_xpos[task.env.object_body_id]
+    assert np.linalg.norm(obj1 - obj0) < 0.005  # at rest on its surface, not falling through it
+    np.testing.assert_allclose(task.sim.data.qpos[task.env.figure_qpos_idx], fig0, atol=1e-6)
+    data = task.sim.data
+    assert min((data.contact[i].dist for i in range(data.ncon)), default=0.0) > -0.005  # no deep interpenetration
+
+
+@pytest.mark.parametrize("fixture", ["itch", "drink"])
+def test_no_interpenetration_in_initial_scenes(fixture: str, request: pytest.FixtureRequest) -> None:
+    task = request.getfixturevalue(fixture)
+    for seed in range(12):  # covers the corners of the randomisation ranges loosely
+        task.reset(seed)
+        data = task.sim.data
+        worst = min((data.contact[i].dist for i in range(data.ncon)), default=0.0)
+        assert worst > -0.003, f"seed {seed}: contact {worst:.4f} m deep"
+
+
+# ---- experts ---------------------------------------------------------------------------------------------------
+
+
+def test_itch_expert_picks_up_the_tool(itch: ItchScratchTask) -> None:
+    itch.reset(2)
+    expert = make_expert("itch_scratch", seed=2)
+    expert.reset(itch)
+    z0 = itch.tool_tip()[2]
+    d0 = np.linalg.norm(itch.tool_tip() - itch.itch_pose()[:3])
+    for _ in range(200):
+        itch.step(expert.act(itch))
+    assert itch.gripper_state() > 0.3
+    assert itch.tool_tip()[2] > z0 + 0.1  # lifted with the tool
+    assert np.linalg.norm(itch.tool_tip() - itch.itch_pose()[:3]) < d0
+
+
+def test_drinking_expert_lifts_the_mug(drink: DrinkingTask) -> None:
+    drink.reset(2)
+    expert = make_expert("drinking", seed=2)
+    expert.reset(drink)
+    z0 = drink.mug_pose()[2]
+    for _ in range(160):
+        drink.step(expert.act(drink))
+    assert drink.mug_pose()[2] > z0 + 0.05
+    assert drink.mug_tilt() < 0.35
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "seed"), [("itch_scratch", 17), ("drinking", 7)])
+def test_expert_solves_the_task(name: str, seed: int) -> None:
+    from assistive_teleop.experts import run_expert_episode
+
+    task = make_task(name, seed=seed)
+    try:
+        episode = run_expert_episode(task, make_expert(name, seed), seed)
+        assert episode.success
+    finally:
+        task.close()
