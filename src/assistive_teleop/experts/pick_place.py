@@ -11,6 +11,7 @@ from assistive_teleop.sim.pick_place import BIN_DEPTH, OBJECT_EXTENTS, PickPlace
 
 __all__ = ["PickPlaceExpert"]
 
+DROPPED_DIST = 0.08  # m between grip site and object centre: the object is no longer in the hand
 CARRY_Z = 1.08  # m, grip-site height for the carry: the tallest object (cereal) clears the bin walls
 # Per object: (yaw of the fingers' closing axis in the object's frame, its symmetry, grasp height over the origin).
 # Fingers close along the grip site's x axis on both Panda and Sawyer; they close across the narrow side.
@@ -30,6 +31,14 @@ def _holding(task: PickPlaceTask) -> bool:
 
 
 class PickPlaceExpert(ScriptedExpert):
+    def act(self, task: Task) -> FloatArray:
+        # A person who sees the object slip out of the hand on the way goes back and grasps it again; without
+        # this the carry goal (bin + hand-to-object offset) would chase the hand's growing offset.
+        if self.phase in ("carry", "lower") and isinstance(task, PickPlaceTask):
+            if float(np.linalg.norm(task.ee_pose()[:3] - task.object_pose()[:3])) > DROPPED_DIST:
+                self.reset(task)
+        return super().act(task)
+
     def plan(self, task: Task) -> list[Segment]:
         assert isinstance(task, PickPlaceTask), "PickPlaceExpert drives the pick_place task"
         r = self.rng
