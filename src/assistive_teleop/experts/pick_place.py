@@ -34,9 +34,12 @@ class PickPlaceExpert(ScriptedExpert):
     def act(self, task: Task) -> FloatArray:
         # A person who sees the object slip out of the hand on the way goes back and grasps it again; without
         # this the carry goal (bin + hand-to-object offset) would chase the hand's growing offset.
-        if self.phase in ("carry", "lower") and isinstance(task, PickPlaceTask):
-            if float(np.linalg.norm(task.ee_pose()[:3] - task.object_pose()[:3])) > DROPPED_DIST:
-                self.reset(task)
+        if (
+            self.phase in ("carry", "lower")
+            and isinstance(task, PickPlaceTask)
+            and float(np.linalg.norm(task.ee_pose()[:3] - task.object_pose()[:3])) > DROPPED_DIST
+        ):
+            self.reset(task)
         return super().act(task)
 
     def plan(self, task: Task) -> list[Segment]:
