@@ -93,3 +93,25 @@ def test_style_and_plan_vary_with_the_seed() -> None:
         assert [s.speed for s in c.segments] == [s.speed for s in a.segments]  # same seed, same person
     finally:
         task.close()
+
+
+@pytest.mark.slow
+def test_pick_place_expert_grasps_again_after_a_drop() -> None:
+    task = PickPlaceTask(seed=3)
+    try:
+        task.reset(3)
+        expert = PickPlaceExpert(rng=3)
+        expert.reset(task)
+        _run_until(task, expert, "carry", 500)
+        hold = task.hold_action()
+        hold[7] = 0.0
+        for _ in range(10):  # open the hand: the object falls back into the source bin
+            task.step(hold)
+        assert np.linalg.norm(task.ee_pose()[:3] - task.object_pose()[:3]) > 0.08
+        for _ in range(600):
+            task.step(expert.act(task))
+            if task.success():
+                break
+        assert task.success()
+    finally:
+        task.close()
