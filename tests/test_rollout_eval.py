@@ -180,3 +180,18 @@ def test_forecast_quality_measures_model_and_both_baselines_on_the_same_cuts(tas
     # Retrieval from the same demonstrations it is tested on is exact: a check that it really retrieves.
     exact = evaluate_forecasts(Forecaster.load(tiny_checkpoint), eps[2:], eps[2:], stride=30)
     assert exact["nearest_neighbour"]["ade_m"] < 1e-9
+
+
+def test_collect_with_an_assist_checkpoint_stores_assisted_episodes(tmp_path, tiny_checkpoint):
+    from assistive_teleop.collect import CollectConfig, collect
+    from assistive_teleop.data.store import EpisodeStore
+
+    out = tmp_path / "assisted.hdf5"
+    summary = collect(CollectConfig(task="stack", episodes=1, seed=60, out=out, assist_checkpoint=tiny_checkpoint,
+                                    progress=False))  # fmt: skip
+    assert summary["episodes"] == 1
+    assert "--assist-checkpoint" in summary["command"]
+    with EpisodeStore.open(out) as st:
+        ep = st.read(0)
+    assert ep.seed == 60 and ep.attrs.get("assisted")
+    assert spec.ActionMode.ROBOT in ep.action_mode and spec.ActionMode.HUMAN in ep.action_mode

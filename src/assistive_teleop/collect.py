@@ -47,6 +47,9 @@ class CollectConfig:
     """Cut episodes at this many steps (default: the task's horizon)."""
     progress: bool = True
     """Show a progress bar."""
+    assist_checkpoint: Path | None = None
+    """Collect *assisted* episodes instead: this forecaster drives and the simulated operator intervenes (per-step
+    action_mode 0 robot / 1 human), as a person would in the app; for measuring continual learning."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1:
@@ -70,6 +73,8 @@ class CollectConfig:
             args.append("--drop-failed")
         if self.max_steps is not None:
             args += ["--max-steps", str(self.max_steps)]
+        if self.assist_checkpoint is not None:
+            args += ["--assist-checkpoint", str(self.assist_checkpoint)]
         return shlex.join(args)
 
 
@@ -79,11 +84,18 @@ class CollectConfig:
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(task: str, robot: str, first_seed: int) -> None:
+def _init_worker(task: str, robot: str, first_seed: int, assist_checkpoint: str | None = None) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from assistive_teleop.sim import make_task
 
     _WORKER["task"] = make_task(task, first_seed, robot=robot)
+    if assist_checkpoint is not None:
+        import torch
+
+        from assistive_teleop.forecast import Forecaster
+
+        torch.set_num_threads(1)
+        _WORKER["forecaster"] = Forecaster.load(assist_checkpoint)
 
 
 def _run_seed(args: tuple[int, int | None]) -> Any:
@@ -92,7 +104,14 @@ def _run_seed(args: tuple[int, int | None]) -> Any:
     seed, max_steps = args
     task = _WORKER["task"]
     t0 = time.perf_counter()
-    episode = run_expert_episode(task, make_expert(task.name, seed), seed, max_steps=max_steps)
+    if "forecaster" in _WORKER:
+        from assistive_teleop.forecast.rollout import ForecastController
+        from assistive_teleop.teleop.operator import SimulatedOperator, record_assisted_episode
+
+        operator = SimulatedOperator(task, make_expert(task.name, seed))
+        episode = record_assisted_episode(task, ForecastController(_WORKER["forecaster"]), operator, seed)
+    else:
+        episode = run_expert_episode(task, make_expert(task.name, seed), seed, max_steps=max_steps)
     episode.attrs["wall_seconds"] = round(time.perf_counter() - t0, 3)
     return episode
 
@@ -102,16 +121,18 @@ def _episodes(cfg: CollectConfig, seeds: list[int]) -> Iterator[Any]:
     if not seeds:
         return
     jobs = [(s, cfg.max_steps) for s in seeds]
+    init_args = (cfg.task, cfg.robot, seeds[0], None if cfg.assist_checkpoint is None else str(cfg.assist_checkpoint))
     if cfg.workers == 1:
-        _init_worker(cfg.task, cfg.robot, seeds[0])
+        _init_worker(*init_args)
         try:
             yield from map(_run_seed, jobs)
         finally:
             _WORKER.pop("task").close()
+            _WORKER.pop("forecaster", None)
         return
     # forkserver: workers start from a clean interpreter (no inherited simulator or locks), cheaper than spawn.
     ctx = mp.get_context("forkserver")
-    with ctx.Pool(min(cfg.workers, len(seeds)), _init_worker, (cfg.task, cfg.robot, seeds[0])) as pool:
+    with ctx.Pool(min(cfg.workers, len(seeds)), _init_worker, init_args) as pool:
         yield from pool.imap(_run_seed, jobs)
 
 
