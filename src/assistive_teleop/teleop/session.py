@@ -166,14 +166,20 @@ class ForecastPolicy:
             self.controller.forecast()
 
 
-def default_checkpoint() -> Path:
-    """``checkpoints/cpu/`` of the repository this package is installed from (the shipped CPU checkpoint)."""
-    return Path(__file__).resolve().parents[3] / "checkpoints" / "cpu"
+def default_checkpoint(task: str | None = None) -> Path:
+    """The shipped CPU checkpoint of ``task``: ``checkpoints/cpu/<task>/`` of the repository this package is
+    installed from (or ``checkpoints/cpu/`` itself when that holds a single checkpoint)."""
+    root = Path(__file__).resolve().parents[3] / "checkpoints" / "cpu"
+    if task is not None and (root / task).exists():
+        return root / task
+    return root if (root / "config.json").is_file() or task is None else root / task
 
 
-def load_forecast_policy(checkpoint: str | os.PathLike[str] | None, t_execute: int = 10) -> RobotPolicy:
+def load_forecast_policy(
+    checkpoint: str | os.PathLike[str] | None, t_execute: int = 10, task: str | None = None
+) -> RobotPolicy:
     """The ``ForecastController`` over the forecaster in ``checkpoint`` (default: the shipped CPU checkpoint)."""
-    path = Path(checkpoint) if checkpoint is not None else default_checkpoint()
+    path = Path(checkpoint) if checkpoint is not None else default_checkpoint(task)
     if not path.exists():
         raise CheckpointError(
             f"no checkpoint at {path}. Pass --checkpoint DIR (a directory written by `assistive-teleop train`), "

@@ -40,7 +40,7 @@ class AppConfig:
     task: str = "stack"
     """Task to collect demonstrations of (see `assistive-teleop tasks`)."""
     checkpoint: Path | None = None
-    """Forecaster checkpoint directory; default: checkpoints/cpu/ of the repository."""
+    """Forecaster checkpoint directory; default: the shipped checkpoints/cpu/<task>/ of the repository."""
     out: Path = Path("collected.hdf5")
     """Episode store the demonstrations are appended to (created if missing)."""
     host: str = "127.0.0.1"
@@ -291,7 +291,7 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
 
     policy: RobotPolicy
     if config.robot == "forecast":
-        policy = load_forecast_policy(config.checkpoint, t_execute=config.t_execute)  # fails early if missing
+        policy = load_forecast_policy(config.checkpoint, t_execute=config.t_execute, task=config.task)  # fails early
     else:
         policy = ExpertPolicy(make_expert(config.task, config.seed))
     task = make_task(config.task, config.seed)
