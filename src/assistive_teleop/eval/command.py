@@ -31,6 +31,9 @@ class EvalCommand:
     workers: int = 2
     out: Path = Path("results/eval")
     allow_seed_overlap: bool = False
+    ask_threshold: float = 0.10
+    """Mode assistive_ask: metres of forecast spread above which the robot asks for help (teleop.help.AskForHelp);
+    the default was chosen on stack's training seeds (results/uncertainty/README.md)."""
     """Evaluate even on scenes the checkpoint trained on (for the paper's training-scene check only)."""
 
 
@@ -66,7 +69,8 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
                         f"(seeds {overlap[0]}..{overlap[-1]}); choose --seed-start past them"
                     )
                 ckpts.setdefault(task, {})[mode] = str(path)
-            jobs += [Job(task, mode, s, None if path is None else str(path)) for s in seeds]  # type: ignore[arg-type]
+            ask = cmd.ask_threshold if mode == "assistive_ask" else None
+            jobs += [Job(task, mode, s, None if path is None else str(path), ask) for s in seeds]  # type: ignore[arg-type]
     t0 = time.time()
     results = list(run_jobs(jobs, workers=cmd.workers))
     meta = {

@@ -6,6 +6,8 @@ Modes (paper Table 1):
 - ``auto_pretrained``: the fine-tuned pretrained forecaster drives alone; manual time 0.
 - ``assistive``: the pretrained forecaster drives, the simulated operator intervenes; manual time is the
   intervention time.
+- ``assistive_ask`` (beyond the paper): as ``assistive``, and the robot also asks for help when its forecast's
+  spread exceeds ``Job.ask_threshold`` (``teleop.help.AskForHelp``); the operator answers by taking over.
 
 Evaluation knows nothing about training: it reads checkpoints through ``forecast.Forecaster`` only.
 """
@@ -25,8 +27,8 @@ from assistive_teleop.errors import CheckpointError, ConfigError
 
 __all__ = ["MODES", "EpisodeResult", "Job", "checkpoint_for", "run_jobs", "training_seeds"]
 
-Mode = Literal["manual", "auto_scratch", "auto_pretrained", "assistive"]
-MODES: tuple[Mode, ...] = ("manual", "auto_scratch", "auto_pretrained", "assistive")
+Mode = Literal["manual", "auto_scratch", "auto_pretrained", "assistive", "assistive_ask"]
+MODES: tuple[Mode, ...] = ("manual", "auto_scratch", "auto_pretrained", "assistive", "assistive_ask")
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,7 @@ class Job:
     mode: Mode
     seed: int
     checkpoint: str | None  # None for manual
+    ask_threshold: float | None = None  # m, mode assistive_ask only
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,7 @@ class EpisodeResult:
     interventions: int
     forward_passes: int
     reasons: str = ""
+    help_requests: int = 0
 
 
 def checkpoint_for(root: Path, task: str) -> Path:
@@ -99,10 +103,10 @@ def _task(name: str) -> Any:
 
 
 @functools.lru_cache(maxsize=16)
-def _forecaster(path: str) -> Any:
+def _forecaster(path: str, uncertainty: bool = False) -> Any:
     from assistive_teleop.forecast import Forecaster
 
-    return Forecaster.load(path)
+    return Forecaster.load(path, uncertainty=uncertainty)
 
 
 def run_job(job: Job, t_execute: int = 10) -> EpisodeResult:
@@ -117,12 +121,20 @@ def run_job(job: Job, t_execute: int = 10) -> EpisodeResult:
         return EpisodeResult(job.task, job.mode, job.seed, ep.success, len(ep), len(ep) / 20.0, 0, 0)
     if job.checkpoint is None:
         raise ConfigError(f"mode {job.mode} needs a checkpoint")
-    controller = ForecastController(_forecaster(job.checkpoint), t_execute=t_execute)
+    asking = job.mode == "assistive_ask"
+    if asking and job.ask_threshold is None:
+        raise ConfigError("mode assistive_ask needs Job.ask_threshold (metres of forecast spread)")
+    controller = ForecastController(_forecaster(job.checkpoint, uncertainty=asking), t_execute=t_execute)
     if job.mode in ("auto_scratch", "auto_pretrained"):
         r = run_autonomous(task, controller, job.seed)
         return EpisodeResult(job.task, job.mode, job.seed, r.success, r.steps, 0.0, 0, r.forward_passes)
     # The operator's own style comes from a seed stream disjoint from the expert demonstrations'.
     operator = SimulatedOperator(task, make_expert(job.task, 10_000_000 + job.seed))
+    if asking:
+        from assistive_teleop.teleop.help import AskForHelp
+
+        assert job.ask_threshold is not None
+        operator.ask_for_help = AskForHelp(job.ask_threshold)
     a = run_assisted(task, controller, operator, job.seed)
     return EpisodeResult(
         job.task,
@@ -134,6 +146,7 @@ def run_job(job: Job, t_execute: int = 10) -> EpisodeResult:
         a.interventions,
         controller.forward_passes,
         "; ".join(a.reasons),
+        a.help_requests,
     )
 
 

@@ -61,6 +61,7 @@ def aggregate(results: Sequence[EpisodeResult]) -> dict[str, Any]:
                 "episodes": len(rs),
                 "manual_time_s": float(np.mean([r.manual_time_s for r in rs])),
                 "interventions": float(np.mean([r.interventions for r in rs])),
+                "help_requests": float(np.mean([r.help_requests for r in rs])),
                 "mean_steps": float(np.mean([r.steps for r in rs])),
             }
     average: dict[str, dict[str, Any]] = {}
@@ -82,7 +83,7 @@ def _fmt(x: float | None, digits: int = 2) -> str:
 
 def table_markdown(summary: dict[str, Any], paper: bool = True) -> str:
     """Table 1's layout: success per mode, manual demonstration time per mode, the average row."""
-    modes = MODES
+    modes = [m for m in MODES if m != "assistive_ask" or m in summary["average"]]  # beyond the paper: if run
     head = ["Task", "Episodes"] + [f"Success: {m}" for m in modes] + [f"Manual time (s): {m}" for m in modes]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 

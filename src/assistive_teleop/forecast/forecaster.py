@@ -10,6 +10,15 @@ This is all that the rollout loop, the simulated operator and the browser app se
 Step k of a forecast is episode step ``len(history) + k``: the step whose state the caller has just observed
 (and not yet appended) comes first. Actions come back as absolute world-frame targets with a {0, 1} gripper
 command, ready for ``Task.step``; states as in ``spec.py`` with the gripper state as a probability.
+
+Uncertainty (``Forecaster(..., uncertainty=True)``): the same moment is also forecast from shorter,
+more recent parts of the history (by default the last 90% and 75% of the observed steps), in the same batched
+forward pass. Where the model is sure, forgetting older context changes little; where it is not, the
+forecasts part. ``Forecast.spread`` (T_f,) is, per step, the largest distance (m) between the end-effector
+position forecast from a truncated history and the one forecast from the full history (the path that is
+executed and drawn), so it reads directly as the radius of a tube around that path;
+``Forecast.command_disagreement`` (T_f,) is the fraction of truncated forecasts whose gripper command
+differs. One model, no dropout or ensemble needed; with ``uncertainty=False`` the forward pass is unchanged.
 """
 
 from __future__ import annotations
@@ -45,6 +54,8 @@ class Forecast:
     start_step: int
     past_steps: int  # how many observed steps the model saw
     latency_s: float
+    spread: NDArray[np.float64] | None = None  # (T_f,) m; None unless the forecaster estimates uncertainty
+    command_disagreement: NDArray[np.float64] | None = None  # (T_f,) in [0, 1]; None likewise
 
     def __len__(self) -> int:
         return int(self.actions.shape[0])
@@ -53,6 +64,13 @@ class Forecast:
     def ee_positions(self) -> NDArray[np.float64]:
         """(T_f, 3) forecast end-effector positions (world frame), e.g. for drawing."""
         return self.states[:, :3]
+
+    def max_spread(self, start: int = 0, steps: int | None = None) -> float | None:
+        """The largest ``spread`` (m) over forecast steps ``start .. start + steps - 1``; None without spread."""
+        if self.spread is None:
+            return None
+        part = self.spread[start : None if steps is None else start + steps]
+        return float(np.max(part)) if len(part) else 0.0
 
 
 class History:
@@ -103,6 +121,9 @@ class Forecaster:
         past_steps, future_steps: T_p and T_f; their sum must fit the model's block size.
         fast: inference mode + bf16 autocast where the CPU/GPU supports it (normalisation stays fp32).
         compile: additionally ``torch.compile`` the network (pays at the paper size; the first call compiles).
+        uncertainty: also forecast from truncated histories (one batched pass) and report ``Forecast.spread``.
+        truncations: the fractions of the observed past the extra forecasts keep (most recent steps), each in
+            (0, 1).
     """
 
     def __init__(
@@ -114,7 +135,11 @@ class Forecaster:
         fast: bool = True,
         compile: bool = False,
         device: str | torch.device = "cpu",
+        uncertainty: bool = False,
+        truncations: tuple[float, ...] = (0.9, 0.75),
     ) -> None:
+        if uncertainty and (not truncations or not all(0.0 < f < 1.0 for f in truncations)):
+            raise ConfigError(f"truncations must be fractions in (0, 1), at least one; got {truncations}")
         if past_steps < 1 or future_steps < 1:
             raise ConfigError(f"past_steps and future_steps must be >= 1, got {past_steps}, {future_steps}")
         if past_steps + future_steps > model.cfg.block_size:
@@ -125,6 +150,7 @@ class Forecaster:
         self.device = torch.device(device)
         self.model = model.to(self.device).eval()
         self.past_steps, self.future_steps = past_steps, future_steps
+        self.uncertainty, self.truncations = uncertainty, tuple(truncations)
         self.bf16 = fast and bf16_supported(self.device)
         self._net: Any = torch.compile(self.model, dynamic=False) if compile else self.model
         # With causal attention, trailing masked steps change nothing before them, so every call can use
@@ -145,39 +171,52 @@ class Forecaster:
     def new_history(self) -> History:
         return History()
 
-    def _inputs(self, history: History) -> tuple[dict[str, torch.Tensor], NDArray[np.float64], int]:
+    def _past_lengths(self, n: int) -> list[int]:
+        """The observed steps of each window in the batch: n first, then the distinct truncations."""
+        if not self.uncertainty:
+            return [n]
+        shorter = sorted({max(1, round(n * f)) for f in self.truncations} - {n}, reverse=True)
+        return [n, *shorter]
+
+    def _inputs(self, history: History) -> tuple[dict[str, torch.Tensor], NDArray[np.float64], list[int]]:
         n = min(len(history), self.past_steps)
         if n == 0:
             raise ConfigError("cannot forecast from an empty history: append at least one observed step")
         states, actions, travel = history.last(n)
-        reference = states[-1, spec.STATE_EE_POSE]  # (7,) the window frame: EE at T_p - 1
+        reference = states[-1, spec.STATE_EE_POSE]  # (7,) the window frame: EE at T_p - 1, shared by all rows
         s, a = to_window_frame(states, actions, reference)  # (n, 36), (n, 8)
-        L = self._fixed_len or n + self.future_steps
-        state = np.zeros((1, L, spec.STATE_DIM), dtype=np.float32)
-        action = np.zeros((1, L, spec.ACTION_DIM), dtype=np.float32)
-        tokens = np.zeros((1, L), dtype=np.int64)
-        state[0, :n], action[0, :n] = s, a
         cfg = self.model.cfg
-        tokens[0, :n] = geometry.position_tokens(travel, cfg.position_resolution, cfg.num_position_tokens)
-        observed = np.arange(L)[None] < n  # (1, L)
+        tok = geometry.position_tokens(travel, cfg.position_resolution, cfg.num_position_tokens)  # (n,)
+        lengths = self._past_lengths(n)
+        B, L = len(lengths), self._fixed_len or n + self.future_steps
+        state = np.zeros((B, L, spec.STATE_DIM), dtype=np.float32)
+        action = np.zeros((B, L, spec.ACTION_DIM), dtype=np.float32)
+        tokens = np.zeros((B, L), dtype=np.int64)
+        for b, m in enumerate(lengths):  # row b sees the most recent m steps, starting at window index 0
+            state[b, :m], action[b, :m], tokens[b, :m] = s[n - m :], a[n - m :], tok[n - m :]
+        observed = np.arange(L)[None] < np.asarray(lengths)[:, None]  # (B, L)
         t = {
-            "state": torch.from_numpy(state).to(self.device),  # (1, L, 36)
-            "action": torch.from_numpy(action).to(self.device),  # (1, L, 8)
-            "tokens": torch.from_numpy(tokens).to(self.device),  # (1, L)
-            "observed": torch.from_numpy(observed).to(self.device),  # (1, L)
+            "state": torch.from_numpy(state).to(self.device),  # (B, L, 36)
+            "action": torch.from_numpy(action).to(self.device),  # (B, L, 8)
+            "tokens": torch.from_numpy(tokens).to(self.device),  # (B, L)
+            "observed": torch.from_numpy(observed).to(self.device),  # (B, L)
         }
-        return t, reference, n
+        return t, reference, lengths
 
     def forecast(self, history: History) -> Forecast:
         """Forecast the next T_f steps from the last T_p steps of ``history``."""
         t0 = time.perf_counter()
-        t, reference, n = self._inputs(history)
+        t, reference, lengths = self._inputs(history)
+        n = lengths[0]
         ctx = torch.autocast(self.device.type, dtype=torch.bfloat16) if self.bf16 else contextlib.nullcontext()
         with torch.inference_mode(), ctx:
-            pred_s, pred_a = self._net(t["state"], t["action"], t["tokens"], t["observed"])  # (1, L, 36), (1, L, 8)
+            pred_s, pred_a = self._net(t["state"], t["action"], t["tokens"], t["observed"])  # (B, L, 36), (B, L, 8)
         fut = slice(n, n + self.future_steps)
         s = pred_s[0, fut].float().cpu().numpy().astype(np.float64)  # (T_f, 36)
         a = pred_a[0, fut].float().cpu().numpy().astype(np.float64)  # (T_f, 8)
+        spread = disagreement = None
+        if self.uncertainty:
+            spread, disagreement = self._spread(pred_s, pred_a, lengths)
         grip = 1.0 / (1.0 + np.exp(-s[:, spec.STATE_GRIPPER][:, 0]))
         cmd = 1.0 / (1.0 + np.exp(-a[:, spec.ACTION_GRIPPER][:, 0]))
         s, a = from_window_frame(s, a, reference)
@@ -196,4 +235,24 @@ class Forecaster:
             start_step=len(history),
             past_steps=n,
             latency_s=time.perf_counter() - t0,
+            spread=spread,
+            command_disagreement=disagreement,
         )
+
+    def _spread(
+        self, pred_s: torch.Tensor, pred_a: torch.Tensor, lengths: list[int]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Per-step spread (T_f,) m and gripper-command disagreement (T_f,) of the truncated rows vs row 0.
+
+        All rows share the window frame (a rigid transform of the world), so distances are taken there.
+        """
+        T, dev = self.future_steps, pred_s.device
+        idx = torch.as_tensor(lengths, device=dev)[:, None] + torch.arange(T, device=dev)  # (B, T_f)
+        pos = torch.take_along_dim(pred_s[..., :3].float(), idx[..., None], dim=1)  # (B, T_f, 3)
+        g = spec.ACTION_GRIPPER.start
+        cmd = torch.take_along_dim(pred_a[..., g].float(), idx, dim=1) > 0.0  # (B, T_f) logit > 0: close
+        if len(lengths) == 1:  # a one-step history has nothing to truncate
+            return np.zeros(T), np.zeros(T)
+        gap = torch.linalg.vector_norm(pos[1:] - pos[:1], dim=-1)  # (B-1, T_f)
+        dis = (cmd[1:] != cmd[:1]).float().mean(0)  # (T_f,)
+        return gap.amax(0).cpu().numpy().astype(np.float64), dis.cpu().numpy().astype(np.float64)

@@ -27,6 +27,7 @@ from assistive_teleop.experts.rollout import EpisodeRecorder
 from assistive_teleop.forecast.forecaster import Forecast
 from assistive_teleop.forecast.rollout import ForecastController
 from assistive_teleop.sim.base import CONTROL_FREQ, Task
+from assistive_teleop.teleop.help import AskForHelp
 
 __all__ = [
     "AssistedResult",
@@ -86,11 +87,18 @@ class TakeoverReason:
     BAD_GRASP = "forecast grasp away from the object"
     LEAVES_WORKSPACE = "forecast leaves the workspace"
     STALL = "no progress"
+    HELP = "robot asked for help"
 
 
 @dataclass
 class SimulatedOperator:
-    """Decides, step by step, whether the human drives; drives with the expert when it does."""
+    """Decides, step by step, whether the human drives; drives with the expert when it does.
+
+    ``ask_for_help``: the robot's ask-for-help rule (``teleop.help.AskForHelp``); when set, the operator answers
+    every request by taking over, like a person called by the app, even when the forecast looked fine to it.
+    Requests are read where the operator reads forecasts (robot in control, after the hand-back cooldown) and
+    counted in ``help_requests``. The forecaster must be built with ``uncertainty=True``, or it never asks.
+    """
 
     task: Task
     expert: ScriptedExpert
@@ -98,6 +106,8 @@ class SimulatedOperator:
     in_control: bool = False
     interventions: int = 0
     reasons: list[str] = field(default_factory=list)
+    ask_for_help: AskForHelp | None = None
+    help_requests: int = 0
     _nudge_left: int = 0
     _cooldown: int = 0
     _positions: deque[FloatArray] = field(default_factory=deque)
@@ -108,6 +118,7 @@ class SimulatedOperator:
         self.in_control = False
         self.interventions = 0
         self.reasons = []
+        self.help_requests = 0
         self._nudge_left = self._cooldown = 0
         self._positions = deque(maxlen=int(self.config.stall_window_s * CONTROL_FREQ))
         self._best_remaining, self._since_progress = 1 << 30, 0
@@ -174,7 +185,11 @@ class SimulatedOperator:
         reason: str | None = TakeoverReason.STALL if frozen or wandering else None
         if reason is None and self._cooldown <= 0 and len(controller.history) > 0:
             f = controller.forecast()
-            reason = self.judge(f, len(controller.history) - f.start_step)
+            k = len(controller.history) - f.start_step
+            reason = self.judge(f, k)
+            if self.ask_for_help is not None and self.ask_for_help.asks(f, k):
+                self.help_requests += 1
+                reason = reason or TakeoverReason.HELP  # the operator's own reason, if it had one, comes first
         self._cooldown -= 1
         if reason is not None:
             self._take_over(reason)
@@ -199,6 +214,7 @@ class AssistedResult:
     interventions: int
     reasons: tuple[str, ...]
     success_step: int | None
+    help_requests: int = 0
 
     @property
     def manual_time_s(self) -> float:
@@ -238,6 +254,7 @@ def run_assisted(
         interventions=operator.interventions,
         reasons=tuple(operator.reasons),
         success_step=success_step,
+        help_requests=operator.help_requests,
     )
 
 

@@ -49,6 +49,7 @@ from assistive_teleop.errors import CheckpointError, DatasetError, TeleopInputEr
 from assistive_teleop.experts.base import ScriptedExpert
 from assistive_teleop.experts.rollout import EpisodeRecorder
 from assistive_teleop.sim.base import CONTROL_FREQ, Task
+from assistive_teleop.teleop.help import AskForHelp
 
 __all__ = [
     "ControlLoop",
@@ -176,9 +177,15 @@ def default_checkpoint(task: str | None = None) -> Path:
 
 
 def load_forecast_policy(
-    checkpoint: str | os.PathLike[str] | None, t_execute: int = 10, task: str | None = None
+    checkpoint: str | os.PathLike[str] | None,
+    t_execute: int = 10,
+    task: str | None = None,
+    uncertainty: bool = False,
 ) -> RobotPolicy:
-    """The ``ForecastController`` over the forecaster in ``checkpoint`` (default: the shipped CPU checkpoint)."""
+    """The ``ForecastController`` over the forecaster in ``checkpoint`` (default: the shipped CPU checkpoint).
+
+    ``uncertainty``: the forecaster also estimates its spread (``Forecast.spread``: the tube, ask-for-help).
+    """
     path = Path(checkpoint) if checkpoint is not None else default_checkpoint(task)
     if not path.exists():
         raise CheckpointError(
@@ -188,7 +195,7 @@ def load_forecast_policy(
     from assistive_teleop.forecast.forecaster import Forecaster
     from assistive_teleop.forecast.rollout import ForecastController
 
-    return ForecastPolicy(ForecastController(Forecaster.load(path), t_execute=t_execute))
+    return ForecastPolicy(ForecastController(Forecaster.load(path, uncertainty=uncertainty), t_execute=t_execute))
 
 
 # ---- configuration -----------------------------------------------------------------------------------------
@@ -252,6 +259,9 @@ class SessionConfig:
     max_rot_speed: float = 2.0  # rad/s
     workspace: Workspace = field(default_factory=Workspace)
     start_paused: bool = True  # wait for an operator (first browser) before the robot moves
+    # Ask for help (pause, highlight, wait for take-over or resume) when a new forecast's spread is too large;
+    # None: never. Needs a forecaster with uncertainty=True (a forecast without a spread never asks).
+    ask_for_help: AskForHelp | None = None
 
 
 @dataclass(frozen=True)
@@ -279,6 +289,7 @@ class SessionView:
     forecast_spread: FloatArray | None  # (T_f,) metres, when the forecaster reports uncertainty
     notice: str
     version: int  # increments on every change the UI should redraw
+    asking_help: bool = False  # paused because the robot asked for help (SessionConfig.ask_for_help)
 
 
 # ---- the journal of the episode in flight --------------------------------------------------------------------
@@ -455,6 +466,12 @@ class TeleopSession:
         self.policy.reset(self.task)
         self.rec = EpisodeRecorder(self.task)
         self._model_file = self.task.model_xml()
+        if getattr(self, "asking_help", False) and self.paused:
+            self.paused, self.pause_reason = False, ""  # a request about the last scene is moot
+        self.asking_help = False
+        self._help_requests = 0
+        self._help_quiet = 0  # robot steps during which no new request is made (after an answer)
+        self._help_judged: tuple[int, int] | None = None  # (id, start step) of the last forecast judged
         self.mode = Mode.ROBOT
         self.episode += 1
         self._success_at: int | None = None
@@ -481,6 +498,7 @@ class TeleopSession:
             "intervention_steps": human,
             "takeovers": self._takeovers,
             "held_steps": self._held_steps,
+            "help_requests": self._help_requests,
             "success_step": -1 if self._success_at is None else self._success_at,
             "incomplete": False,
         }
@@ -584,6 +602,9 @@ class TeleopSession:
             self._gripper_cmd = float(hold[7])
             self.mode = Mode.HUMAN
             self._takeovers += 1
+            if self.asking_help:  # answering the robot's request: the human drives at once
+                self.asking_help = False
+                self.paused, self.pause_reason = False, ""
             self.notice = "you have control: drag the gizmo, toggle the gripper, then hand back"
             self._changed()
 
@@ -595,6 +616,7 @@ class TeleopSession:
                 return
             self.mode = Mode.ROBOT
             self.policy.replan()
+            self._help_quiet = self._help_cooldown_steps()
             self.notice = "robot in control"
             self._changed()
 
@@ -633,6 +655,9 @@ class TeleopSession:
         with self._lock:
             self._require_control(client_id, "resume")
             if self.paused:
+                if self.asking_help:  # "continue": the person lets the robot go on despite its doubt
+                    self.asking_help = False
+                    self._help_quiet = self._help_cooldown_steps()
                 self.paused, self.pause_reason = False, ""
                 if self.mode is Mode.ROBOT:
                     self.policy.replan()  # the held steps are not in the forecast; start from the real present
@@ -706,6 +731,11 @@ class TeleopSession:
                     action = self._hold()
                     self.task.step(action)
                     return action, False
+                if self._asks_for_help():
+                    action = self._hold()
+                    self.task.step(action)
+                    self._held_steps += 1
+                    return action, False
                 self._target = action[:7].copy()
                 self._gripper_cmd = float(action[7])
                 code = spec.ActionMode.ROBOT
@@ -724,6 +754,40 @@ class TeleopSession:
                 if done_ok or n >= self.task.horizon:
                     self._finish(True, self.task.seed + 1)
             return action, True
+
+    def _help_cooldown_steps(self) -> int:
+        rule = self.config.ask_for_help
+        return 0 if rule is None else round(rule.cooldown_s * CONTROL_FREQ)
+
+    def _asks_for_help(self) -> bool:
+        """Judge each new forecast once; if it is too unsure, pause and ask (True: hold this step)."""
+        rule = self.config.ask_for_help
+        if rule is None:
+            return False
+        if self._help_quiet > 0:
+            self._help_quiet -= 1
+            return False
+        fc = self.policy.last_forecast
+        start = getattr(fc, "start_step", None)
+        if fc is None or start is None:
+            return False
+        key = (id(fc), int(start))
+        if key == self._help_judged:
+            return False
+        self._help_judged = key
+        score = rule.score(fc, max(0, len(self.rec) - int(start)))
+        if score is None or score <= rule.threshold:
+            return False
+        self.asking_help = True
+        self._help_requests += 1
+        self.paused = True
+        self.pause_reason = (
+            f"the robot asks for help: its forecast is unsure (spread {100 * score:.1f} cm > "
+            f"{100 * rule.threshold:.1f} cm). Take over, or Resume to let it continue"
+        )
+        self.notice = self.pause_reason
+        self._changed()
+        return True
 
     # ---- reading ------------------------------------------------------------------------------------------------
 
@@ -763,6 +827,7 @@ class TeleopSession:
                 forecast_spread=f_spread,
                 notice=self.notice,
                 version=self._version,
+                asking_help=self.asking_help,
             )
 
     def read_sim(self, fn: Callable[[Any, Any], Any]) -> Any:
