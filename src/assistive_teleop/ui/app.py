@@ -52,6 +52,10 @@ class AppConfig:
     """Scene of the first episode; each next scene is seed + 1."""
     t_execute: int = 10
     """Forecast actions executed per forward pass (T_e, paper §4.2)."""
+    uncertainty: bool = False
+    """Estimate how sure the forecast is and draw it as a tube around the blue path (one batched forward pass)."""
+    ask_for_help: float | None = None
+    """Metres of forecast spread above which the robot pauses and asks for help (implies --uncertainty)."""
 
 
 def _mode_text(v: SessionView) -> str:
@@ -71,6 +75,7 @@ def panel_markdown(v: SessionView) -> str:
         ("Manual time", f"{v.manual_s:.1f} s"),
         ("Success", "yes" if v.success else "not yet"),
         ("Forecast latency", latency),
+        *([("Help", "**the robot asks for help** — take over (T) or continue (space)")] if v.asking_help else []),
         ("Gripper command", "close" if v.gripper_cmd >= 0.5 else "open"),
     ]
     table = "\n".join(f"| {k} | {val} |" for k, val in rows)
@@ -239,7 +244,9 @@ class TeleopApp:
         with self.server.atomic():
             self.mj.update(xpos, xquat)
             self.overlay.set_past(v.past_ee)
-            self.overlay.set_forecast(v.forecast_ee, v.forecast_grip, v.gripper_cmd, v.forecast_spread)
+            self.overlay.set_forecast(
+                v.forecast_ee, v.forecast_grip, v.gripper_cmd, v.forecast_spread, alert=v.asking_help
+            )
             self.ghost.set_pose(v.target)
         text = panel_markdown(v)
         if text != self.status.content:
@@ -249,7 +256,7 @@ class TeleopApp:
         self.b_back.disabled = not human
         self.b_grip.disabled = not human
         self.b_grip.label = f"Gripper: {'open' if v.gripper_cmd >= 0.5 else 'close'} (G)"
-        self.b_pause.label = "Resume (space)" if v.paused else "Pause (space)"
+        self.b_pause.label = "Continue (space)" if v.asking_help else "Resume (space)" if v.paused else "Pause (space)"
         self._sync_gizmo(v)
         self.frames_drawn += 1
 
@@ -287,17 +294,24 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
     from assistive_teleop.data.store import EpisodeStore
     from assistive_teleop.experts import make_expert
     from assistive_teleop.sim import make_task
+    from assistive_teleop.teleop.help import AskForHelp
     from assistive_teleop.teleop.session import ExpertPolicy, RobotPolicy, SessionConfig, load_forecast_policy
 
     policy: RobotPolicy
     if config.robot == "forecast":
-        policy = load_forecast_policy(config.checkpoint, t_execute=config.t_execute, task=config.task)  # fails early
+        policy = load_forecast_policy(
+            config.checkpoint,
+            t_execute=config.t_execute,
+            task=config.task,
+            uncertainty=config.uncertainty or config.ask_for_help is not None,
+        )  # fails early
     else:
         policy = ExpertPolicy(make_expert(config.task, config.seed))
     task = make_task(config.task, config.seed)
     config.out.parent.mkdir(parents=True, exist_ok=True)
     with EpisodeStore.open(config.out, "a", env_args=task.env_args()) as store:
-        session = TeleopSession(task, policy, store, config.out, SessionConfig(seed=config.seed))
+        ask = None if config.ask_for_help is None else AskForHelp(config.ask_for_help)
+        session = TeleopSession(task, policy, store, config.out, SessionConfig(seed=config.seed, ask_for_help=ask))
         app = TeleopApp(session, config.host, config.port).start()
         print(f"Assistive Tele-op: open {app.url} (episodes go to {config.out}); Ctrl-C to quit", flush=True)
         if session.recovered:

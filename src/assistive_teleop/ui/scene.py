@@ -38,6 +38,7 @@ FORECAST_COLOR = (40, 110, 255)  # blue: the forecast future
 CLOSE_COLOR = (230, 40, 40)
 OPEN_COLOR = (30, 190, 80)
 GHOST_COLOR = (120, 220, 255)
+ALERT_COLOR = (255, 120, 0)  # orange: the spread tube while the robot asks for help
 
 # mjtGeom
 _PLANE, _HFIELD, _SPHERE, _CAPSULE, _ELLIPSOID, _CYLINDER, _BOX, _MESH = range(8)
@@ -302,7 +303,7 @@ class ForecastOverlay:
         self.future: Any = None
         self._marks: list[Any] = []
         self._tube: Any = None
-        self._forecast_key: tuple[int, float] | None = None
+        self._forecast_key: tuple[int, float, bool] | None = None
 
     def _line(self, handle: Any, name: str, points: FloatArray, color: tuple[int, int, int]) -> Any:
         seg = _segments(points)
@@ -325,12 +326,16 @@ class ForecastOverlay:
         grip: FloatArray | None,
         current_grip: float,
         spread: FloatArray | None = None,
+        alert: bool = False,
     ) -> None:
-        """Draw the forecast path; ``None`` hides it (no forecast, e.g. the scripted stand-in or human mode)."""
+        """Draw the forecast path; ``None`` hides it (no forecast, e.g. the scripted stand-in or human mode).
+
+        ``spread`` (T_f,) m is drawn as a tube of that radius; ``alert`` colours it (the robot asks for help).
+        """
         if points is None or len(points) == 0:
             self.clear_forecast()
             return
-        key = (len(points), float(np.sum(points)))
+        key = (len(points), float(np.sum(points)), alert)
         if key == self._forecast_key:
             return
         self._forecast_key = key
@@ -361,8 +366,8 @@ class ForecastOverlay:
                 f"{self.root}/spread",
                 verts,
                 faces,
-                color=FORECAST_COLOR,
-                opacity=0.18,
+                color=ALERT_COLOR if alert else FORECAST_COLOR,
+                opacity=0.45 if alert else 0.18,
                 side="double",
                 cast_shadow=False,
                 receive_shadow=False,
