@@ -131,13 +131,13 @@ def _body_parts(z0: float) -> list[Part]:
             Part(
                 f"{side}_upper_arm",
                 "capsule",
-                (sx * 0.20, 0.36, 0.045),
-                (sx * 0.22, 0.10, 0.045),
+                (sx * 0.19, 0.36, 0.045),
+                (sx * 0.20, 0.10, 0.045),
                 (0.045, 0, 0),
                 CLOTHES,
             ),
-            Part(f"{side}_forearm", "capsule", (sx * 0.22, 0.09, 0.04), (sx * 0.23, -0.15, 0.04), (0.04, 0, 0)),
-            Part(f"{side}_hand", "capsule", (sx * 0.23, -0.18, 0.03), (sx * 0.23, -0.25, 0.03), (0.03, 0, 0)),
+            Part(f"{side}_forearm", "capsule", (sx * 0.20, 0.09, 0.04), (sx * 0.20, -0.15, 0.04), (0.04, 0, 0)),
+            Part(f"{side}_hand", "capsule", (sx * 0.20, -0.18, 0.03), (sx * 0.20, -0.25, 0.03), (0.03, 0, 0)),
             Part(
                 f"{side}_thigh",
                 "capsule",

@@ -47,7 +47,7 @@ DWELL_S = 0.5
 TABLE = (0.8, 1.6, 0.05)
 TABLE_HEIGHT = 0.75
 MATTRESS_TOP = 0.79  # world z of the mattress surface
-TRAY_TOP = 0.80
+TRAY_TOP = 0.84
 
 
 def itch_index(seed: int) -> int:
@@ -68,7 +68,10 @@ def _tool() -> Any:
         geom_locations=[[TOOL_HANDLE_X, 0.0, hz - r], [float(TOOL_TIP[0]), 0.0, float(TOOL_TIP[2])]],
         geom_names=["handle", "head"],
         geom_rgbas=[[0.55, 0.35, 0.2, 1.0], [0.95, 0.85, 0.3, 1.0]],
-        geom_frictions=[[1.2, 0.005, 0.0001], [0.8, 0.005, 0.0001]],
+        # Torsional friction (condim 4) on the handle: the fingers hold the tool against turning about
+        # their closing axis when the hand tilts it or the head presses on the skin.
+        geom_frictions=[[1.2, 0.05, 0.0001], [0.8, 0.005, 0.0001]],
+        geom_condims=[4, 3],
         density=700.0,
         locations_relative_to_center=True,
     )
@@ -85,9 +88,9 @@ def _fixtures() -> tuple[str, ...]:
     # The tool lies on a low tray beside the bed: straight off the table it would be too low this close to
     # the robot's base for the Panda to reach.
     tray = (
-        f'<body name="tool_tray" pos="-0.33 -0.1 {TRAY_TOP - 0.025}">'
-        '<geom name="tool_tray_collision" type="box" size="0.045 0.17 0.025" group="0" rgba="0.45 0.3 0.2 1"/>'
-        '<geom name="tool_tray_visual" type="box" size="0.045 0.17 0.025" group="1" rgba="0.45 0.3 0.2 1" '
+        f'<body name="tool_tray" pos="-0.315 -0.1 {TRAY_TOP - 0.045}">'
+        '<geom name="tool_tray_collision" type="box" size="0.035 0.17 0.045" group="0" rgba="0.45 0.3 0.2 1"/>'
+        '<geom name="tool_tray_visual" type="box" size="0.035 0.17 0.045" group="1" rgba="0.45 0.3 0.2 1" '
         'contype="0" conaffinity="0"/>'
         "</body>"
     )
@@ -102,7 +105,7 @@ SCENE = HumanoidScene(
     figure_offset=(0.05, 0.05),
     # Tool along world y (head towards +y), +-5 cm along y.
     placement=Placement(
-        x_range=(-0.33, -0.33),
+        x_range=(-0.315, -0.315),
         y_range=(-0.15, -0.05),
         yaw_range=(np.pi / 2, np.pi / 2),
         surface_z=TRAY_TOP,
