@@ -2,7 +2,8 @@
 
 Run: ``.venv/bin/python benchmarks/bench_env.py [--task stack] [--steps 200] [--rounds 5]``. Writes
 ``benchmarks/results/env.json``. Blocks of the two variants alternate on one environment so that a machine
-shared with other jobs slows both alike; the ratio uses the median block of each.
+shared with other jobs slows both alike; the ratio uses the median block of each. On a shared machine that
+ratio still moves by several per cent between runs, so the cost of ``observe()`` alone is reported beside it.
 """
 
 from __future__ import annotations
@@ -36,8 +37,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--task", default="stack")
     p.add_argument("--robot", default="Panda")
-    p.add_argument("--steps", type=int, default=200)
-    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--steps", type=int, default=100)
+    p.add_argument("--rounds", type=int, default=11)
     p.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "env.json")
     args = p.parse_args()
 
@@ -82,6 +83,8 @@ def main() -> None:
         "wrapper_steps_per_s": args.steps / med["wrapper"],
         "wrapper_overhead": med["wrapper"] / med["bare"] - 1.0,
         "observe_us": 1e6 * med["observe"] / args.steps,
+        # observe() alone next to a bare step: the wrapper's cost without the step-to-step noise of a shared machine
+        "observe_share_of_step": med["observe"] / med["bare"],
         "command": f"python benchmarks/bench_env.py --task {args.task} --robot {args.robot} "
         f"--steps {args.steps} --rounds {args.rounds}",
         "machine": f"{platform.processor() or platform.machine()}, shared by other jobs while measured",
@@ -89,7 +92,7 @@ def main() -> None:
     print(
         f"{args.task}/{args.robot}: bare robosuite {result['bare_robosuite_steps_per_s']:.1f} steps/s, "
         f"wrapper {result['wrapper_steps_per_s']:.1f} steps/s, overhead {100 * result['wrapper_overhead']:+.1f}% "
-        f"(observe {result['observe_us']:.0f} us/step)"
+        f"(observe {result['observe_us']:.0f} us/step = {100 * result['observe_share_of_step']:.1f}% of a bare step)"
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
