@@ -14,7 +14,7 @@ import torch.distributed as dist
 import torch.multiprocessing as mp
 from safetensors.torch import load_file, save_file
 
-from assistive_teleop.errors import CheckpointError, DatasetError
+from assistive_teleop.errors import CheckpointError
 from assistive_teleop.model import ForecastTransformer, Normalizer
 from assistive_teleop.train.checkpoint import load_checkpoint, save_checkpoint
 from assistive_teleop.train.loop import train
@@ -138,7 +138,9 @@ def test_ddp_two_gloo_processes_end_with_equal_weights(tmp_path: Path) -> None:
     assert any(not torch.equal(a[k], single.model.state_dict()[k]) for k in a)  # ranks saw different windows
 
 
-def test_train_and_finetune_commands_read_stores_and_record_their_data(tmp_path: Path) -> None:
+def test_train_and_finetune_commands_read_stores_and_record_their_data(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from assistive_teleop.cli import main
     from assistive_teleop.data.store import EpisodeStore
     from assistive_teleop.train.checkpoint import file_sha256
@@ -157,5 +159,18 @@ def test_train_and_finetune_commands_read_stores_and_record_their_data(tmp_path:
     main(["finetune", "--init", str(out / "best"), "--data", str(store), "--out", str(ft), "--steps", "1"])
     rec = json.loads((ft / "best" / "config.json").read_text())["training"]
     assert rec["preset"] == "cpu-finetune" and rec["init"] == str(out / "best")
-    with pytest.raises(DatasetError, match="does not exist"):
+    with pytest.raises(SystemExit) as exit_info:  # the CLI prints the project error, no traceback
         main(["train", "--data", str(tmp_path / "missing.hdf5"), "--out", str(tmp_path / "x")])
+    assert exit_info.value.code == 2
+    assert "missing.hdf5 does not exist" in capsys.readouterr().err
+
+
+def test_best_checkpoint_metric_must_be_a_validation_metric():
+    import dataclasses
+
+    from assistive_teleop.errors import ConfigError
+    from assistive_teleop.train.presets import CPU
+
+    assert CPU.select_metric == "ee_ade"
+    with pytest.raises(ConfigError, match="select_metric 'accuracy' is not one of"):
+        dataclasses.replace(CPU, select_metric="accuracy")

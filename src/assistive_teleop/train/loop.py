@@ -2,7 +2,7 @@
 
 One function trains: ``train(preset, train_episodes, valid_episodes, out)``. It writes
 
-    out/best/   the checkpoint with the lowest held-out forecast loss (the one to use)
+    out/best/   the checkpoint with the lowest held-out forecast error (``preset.select_metric``; the one to use)
     out/last/   a resumable checkpoint (weights + AdamW + step + RNG), rewritten periodically
     out/tb/     TensorBoard logs
 
@@ -309,8 +309,8 @@ def train(
             if writer is not None:
                 for name, value in val.items():
                     writer.add_scalar(f"valid/{name}", value, done)
-            if val["loss"] < best:
-                best, best_step, bad_evals, best_valid = val["loss"], done, 0, val
+            if val[preset.select_metric] < best:
+                best, best_step, bad_evals, best_valid = val[preset.select_metric], done, 0, val
                 if rank == 0:
                     ckpt.save_checkpoint(
                         out / "best", model, preset.rollout_past, preset.rollout_future, training_record(ema)

@@ -48,9 +48,17 @@ class TrainPreset:
     checkpoint_every: int = 200  # steps between resumable checkpoints
     eval_windows: int = 256  # fixed held-out windows per validation
     patience: int = 10  # validations without improvement before early stopping; 0 disables
+    # What "best" means: the held-out end-effector displacement error of the forecast (metres). With 35-50
+    # demonstrations the BCE terms of the loss start rising (over-confident gripper timing) long before the
+    # forecast stops improving, so selecting on the total loss stops far too early (measured on stack: best
+    # total loss at step 200 with 67 mm error, 55 mm at step 400).
+    select_metric: str = "ee_ade"
     bf16: bool = True  # bf16 autocast where the CPU supports it
 
     def __post_init__(self) -> None:
+        metrics = ("ee_ade", "loss", "ee", "target", "objects", "gripper", "cmd")
+        if self.select_metric not in metrics:
+            raise ConfigError(f"preset {self.name!r}: select_metric {self.select_metric!r} is not one of {metrics}")
         lo, hi = self.past_range
         if not 1 <= lo <= hi < self.model.block_size:
             raise ConfigError(f"preset {self.name!r}: past_range {self.past_range} must lie in [1, block_size)")
