@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from assistive_teleop import geometry as geo
-from assistive_teleop.experts.base import CLOSE, OPEN, ScriptedExpert, Segment
+from assistive_teleop.experts.base import CLOSE, DT, OPEN, ScriptedExpert, Segment
 from assistive_teleop.sim.base import FloatArray, Task
 from assistive_teleop.sim.itch_scratch import (
     MATTRESS_TOP,
@@ -101,8 +101,16 @@ class ItchScratchExpert(ScriptedExpert):
         def above_tool(tk: Task) -> FloatArray:
             return np.concatenate([grasp_point(tk) + [0, 0, hover], grasp_quat(tk)])
 
+        # Near the robot's base the arm settles a centimetre or two short of a low target; like a person who
+        # sees the offset, the descent corrects it (an integral on the horizontal error, at most 4 cm).
+        correction = np.zeros(3)
+
         def at_tool(tk: Task) -> FloatArray:
-            return np.concatenate([grasp_point(tk), grasp_quat(tk)])
+            goal = grasp_point(tk)
+            err = goal - tk.ee_pose()[:3]
+            if float(np.linalg.norm(err[:2])) < 0.05:
+                correction[:2] = np.clip(correction[:2] + 1.5 * DT * err[:2], -0.04, 0.04)
+            return np.concatenate([goal + correction, grasp_quat(tk)])
 
         def lifted(tk: Task) -> FloatArray:
             ee = tk.ee_pose()
