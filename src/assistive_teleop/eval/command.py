@@ -31,9 +31,9 @@ class EvalCommand:
     workers: int = 2
     out: Path = Path("results/eval")
     allow_seed_overlap: bool = False
-    ask_threshold: float = 0.10
+    ask_threshold: float = 0.149
     """Mode assistive_ask: metres of forecast spread above which the robot asks for help (teleop.help.AskForHelp);
-    the default was chosen on stack's training seeds (results/uncertainty/README.md)."""
+    the default is the 95th percentile of the ask score on stack training seeds (results/uncertainty/README.md)."""
     """Evaluate even on scenes the checkpoint trained on (for the paper's training-scene check only)."""
 
 
