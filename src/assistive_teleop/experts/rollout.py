@@ -7,7 +7,7 @@ import numpy as np
 from assistive_teleop import spec
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.experts.base import ScriptedExpert
-from assistive_teleop.sim.base import Task
+from assistive_teleop.sim.base import SuccessClock, Task
 
 __all__ = ["EpisodeRecorder", "run_expert_episode"]
 
@@ -71,21 +71,15 @@ def run_expert_episode(
     expert.reset(task)
     rec = EpisodeRecorder(task)
     horizon = max_steps if max_steps is not None else task.horizon
-    success_at: int | None = None
+    clock = SuccessClock(settle_steps)
     while len(rec) < horizon:
         rec.step(expert.act(task), spec.ActionMode.DEMO)
-        # Success must hold for settle_steps in a row: robosuite's tests can flicker true mid-motion (PickPlace
-        # counts an object as placed once the hand is 7 cm away, which a slipping grasp reaches while lowering).
-        if not task.success():
-            success_at = None
-        elif success_at is None:
-            success_at = len(rec)
-        if success_at is not None and len(rec) >= success_at + settle_steps:
+        if clock.tick(task.success(), len(rec)):
             break
     success = task.success()
     return rec.finish(
         success,
         manual_time_s=len(rec) / 20.0,
-        success_step=-1 if success_at is None else success_at,
+        success_step=-1 if clock.success_step is None else clock.success_step,
         **task.episode_attrs(),
     )

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.forecast.forecaster import Forecast, Forecaster, History
-from assistive_teleop.sim.base import Task
+from assistive_teleop.sim.base import SuccessClock, Task
 
 __all__ = ["ForecastController", "RolloutResult", "run_autonomous"]
 
@@ -72,7 +72,8 @@ class ForecastController:
 
 @dataclass(frozen=True)
 class RolloutResult:
-    """What an autonomous rollout did. ``success``: the task was solved at some step (the episode stops there)."""
+    """What an autonomous rollout did. ``success``: solved at the end (``SuccessClock``: it held for the settle
+    steps, or it holds at the horizon)."""
 
     success: bool
     steps: int
@@ -95,15 +96,15 @@ def run_autonomous(
     state = task.reset(seed)
     controller.reset()
     horizon = max_steps if max_steps is not None else task.horizon
-    success_step: int | None = None
+    clock = SuccessClock(settle_steps)
+    t = 0
     for t in range(horizon):
         action = controller.act(task)
         if on_step is not None:
             on_step(state, action, spec.ActionMode.ROBOT)
         controller.record(state, action)
         state = task.step(action)
-        if success_step is None and task.success():
-            success_step = t + 1
-        if success_step is not None and t + 1 >= success_step + settle_steps:
+        if clock.tick(task.success(), t + 1):
             break
-    return RolloutResult(success_step is not None, t + 1, controller.forward_passes, success_step)
+    success = task.success()
+    return RolloutResult(success, t + 1, controller.forward_passes, clock.success_step if success else None)

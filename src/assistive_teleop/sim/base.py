@@ -20,7 +20,7 @@ from assistive_teleop import geometry as geo
 from assistive_teleop import spec
 from assistive_teleop.errors import SimulationError, SpecError
 
-__all__ = ["CONTROL_FREQ", "Task", "absolute_pose_controller"]
+__all__ = ["CONTROL_FREQ", "SuccessClock", "Task", "absolute_pose_controller"]
 
 CONTROL_FREQ = 20  # Hz; one action per 0.05 s (DESIGN.md)
 
@@ -45,6 +45,25 @@ def absolute_pose_controller(robot: str) -> dict[str, Any]:
     arm["input_type"] = "absolute"
     arm["input_ref_frame"] = "world"
     return cfg
+
+
+class SuccessClock:
+    """The stop rule every episode shares (expert, autonomous, assisted): success must hold ``settle_steps`` steps
+    in a row. robosuite's checks can flicker true mid-motion (PickPlace counts an object as placed once the hand
+    is 7 cm away, which a slipping grasp reaches while lowering), and a task is done when it stays done."""
+
+    def __init__(self, settle_steps: int = 10) -> None:
+        self.settle_steps = settle_steps
+        self.success_step: int | None = None  # first step of the current unbroken run of success
+
+    def tick(self, success: bool, step: int) -> bool:
+        """Record the success check after ``step`` steps; True when the episode should stop."""
+        if not success:
+            self.success_step = None
+            return False
+        if self.success_step is None:
+            self.success_step = step
+        return step >= self.success_step + self.settle_steps
 
 
 class Task(ABC):

@@ -26,7 +26,7 @@ from assistive_teleop.experts.base import ScriptedExpert
 from assistive_teleop.experts.rollout import EpisodeRecorder
 from assistive_teleop.forecast.forecaster import Forecast
 from assistive_teleop.forecast.rollout import ForecastController
-from assistive_teleop.sim.base import CONTROL_FREQ, Task
+from assistive_teleop.sim.base import CONTROL_FREQ, SuccessClock, Task
 from assistive_teleop.teleop.help import AskForHelp
 
 __all__ = [
@@ -234,7 +234,7 @@ def run_assisted(
     controller.reset()
     operator.reset()
     human = 0
-    success_step: int | None = None
+    clock = SuccessClock(settle_steps)
     t = 0
     for t in range(task.horizon):
         action, mode = operator.step(controller)
@@ -243,17 +243,16 @@ def run_assisted(
             on_step(state, action, mode)
         controller.record(state, action)
         state = task.step(action)
-        if success_step is None and task.success():
-            success_step = t + 1
-        if success_step is not None and t + 1 >= success_step + settle_steps:
+        if clock.tick(task.success(), t + 1):
             break
+    success = task.success()
     return AssistedResult(
-        success=success_step is not None,
+        success=success,
         steps=t + 1,
         human_steps=int(human),
         interventions=operator.interventions,
         reasons=tuple(operator.reasons),
-        success_step=success_step,
+        success_step=clock.success_step if success else None,
         help_requests=operator.help_requests,
     )
 
