@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,29 +15,13 @@ from assistive_teleop.eval.harness import training_seeds
 from assistive_teleop.experts import make_expert, run_expert_episode
 from assistive_teleop.forecast import Forecast, Forecaster
 from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
-from assistive_teleop.sim import make_task
 from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator, TakeoverReason, run_assisted
-from assistive_teleop.train.loop import train
-from assistive_teleop.train.presets import TINY
-
-TRAIN_SEEDS = (0, 1, 2)
+from conftest import TRAIN_SEEDS
 
 
 @pytest.fixture(scope="module")
-def task():
-    t = make_task("stack", seed=0)
-    yield t
-    t.close()
-
-
-@pytest.fixture(scope="module")
-def tiny_checkpoint(tmp_path_factory, task) -> Path:
-    """A tiny forecaster trained for a few steps on three real stack demonstrations."""
-    eps = [run_expert_episode(task, make_expert("stack", s), s, max_steps=120) for s in TRAIN_SEEDS]
-    out = tmp_path_factory.mktemp("tiny_run")
-    record = {"data_seeds": {"stack": list(TRAIN_SEEDS)}, "init": None}
-    train(TINY, eps[:2], eps[2:], out, steps=12, seed=0, record=record, progress=False)
-    return out / "best"
+def task(stack_task):
+    return stack_task
 
 
 class CountingForecaster(Forecaster):

@@ -12,38 +12,23 @@ from scipy import stats
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.eval.harness import Job, run_job
 from assistive_teleop.eval.uncertainty import correlations, spread_vs_error
-from assistive_teleop.experts import make_expert, run_expert_episode
+from assistive_teleop.experts import make_expert
 from assistive_teleop.forecast import Forecaster
 from assistive_teleop.forecast.rollout import ForecastController
-from assistive_teleop.sim import make_task
 from assistive_teleop.teleop.help import AskForHelp
 from assistive_teleop.teleop.operator import SimulatedOperator, TakeoverReason, run_assisted
 from assistive_teleop.teleop.session import ForecastPolicy, Mode, SessionConfig, TeleopSession
-from assistive_teleop.train.loop import train
 from assistive_teleop.train.presets import TINY
 
-TRAIN_SEEDS = (0, 1, 2)
+
+@pytest.fixture(scope="module")
+def task(stack_task):
+    return stack_task
 
 
 @pytest.fixture(scope="module")
-def task():
-    t = make_task("stack", seed=0)
-    yield t
-    t.close()
-
-
-@pytest.fixture(scope="module")
-def episodes(task):
-    return [run_expert_episode(task, make_expert("stack", s), s, max_steps=120) for s in TRAIN_SEEDS]
-
-
-@pytest.fixture(scope="module")
-def tiny_checkpoint(tmp_path_factory, episodes) -> Path:
-    """A tiny forecaster trained for a few steps on three real stack demonstrations."""
-    out = tmp_path_factory.mktemp("tiny_run")
-    record = {"data_seeds": {"stack": list(TRAIN_SEEDS)}, "init": None}
-    train(TINY, episodes[:2], episodes[2:], out, steps=12, seed=0, record=record, progress=False)
-    return out / "best"
+def episodes(stack_demos):
+    return stack_demos
 
 
 def _history(fc: Forecaster, ep, t: int):

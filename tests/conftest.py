@@ -1,0 +1,38 @@
+"""Fixtures shared across test files: one stack simulator, three real demonstrations, a tiny checkpoint."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+TRAIN_SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="session")
+def stack_task():
+    from assistive_teleop.sim import make_task
+
+    t = make_task("stack", seed=0)
+    yield t
+    t.close()
+
+
+@pytest.fixture(scope="session")
+def stack_demos(stack_task):
+    """Three short expert demonstrations of stack, on seeds TRAIN_SEEDS."""
+    from assistive_teleop.experts import make_expert, run_expert_episode
+
+    return [run_expert_episode(stack_task, make_expert("stack", s), s, max_steps=120) for s in TRAIN_SEEDS]
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoint(tmp_path_factory, stack_demos) -> Path:
+    """A tiny forecaster trained for a few steps on the three demonstrations (two train, one valid)."""
+    from assistive_teleop.train.loop import train
+    from assistive_teleop.train.presets import TINY
+
+    out = tmp_path_factory.mktemp("tiny_run")
+    record = {"data_seeds": {"stack": list(TRAIN_SEEDS)}, "init": None}
+    train(TINY, stack_demos[:2], stack_demos[2:], out, steps=12, seed=0, record=record, progress=False)
+    return out / "best"
