@@ -26,6 +26,16 @@ __all__ = ["APPROACH", "ItchScratchExpert"]
 _DOWN = np.array([1.0, 0.0, 0.0, 0.0])  # grip site pointing down, its x axis along world x
 GRASP_FROM_TIP = 0.10  # m from the head centre to the grasp point along the handle
 SAFE_Z = MATTRESS_TOP + 0.24  # carry height of the hand, above every body part with the tool below it
+# The robot's pedestal (a cylinder of radius 0.18 m around x = -0.58, y = 0, its top near the tray) reaches under
+# the tray's +y end: a hand across the handle there (its 0.2 m width along world x) lands on the pedestal. Grasp
+# the handle no nearer to y = 0 than this, sliding the grasp towards the handle's end when the tool lies high.
+GRASP_MAX_Y = -0.085
+GRASP_MIN_LOCAL_X = -0.07  # m on the tool's x axis: the furthest along the handle the fingers may close
+HAND_Z_RANGE = (MATTRESS_TOP + 0.03, SAFE_Z + 0.15)  # every hand goal stays in the reachable slab over the bed
+CLOSED_EMPTY = 0.9  # gripper reading above this: the fingers closed on nothing (on the handle they read ~0.65)
+HELD_DIST = 0.05  # m from the grip site to the grasp point on the handle: further, the tool is not in the hand
+TIP_GAIN = 1.5  # 1/s, integral gain on the tip's error while touching the itch
+TIP_CORRECTION_MAX = 0.04  # m per axis
 
 # Per itch location: (yaw of the tool's pointing direction in degrees, downward pitch in degrees).
 # Yaw 0: the tool points away from the robot (handle towards it); yaw 90: it points towards the head.
@@ -71,7 +81,32 @@ def _wrap(a: float) -> float:
 HOME_YAW = np.pi / 2  # the Panda's home hand yaw (x axis along world +y); the fingers close along the hand's x
 
 
+def _holds_tool(task: ItchScratchTask, grasp_local: FloatArray) -> bool:
+    """The handle sits between closed fingers: not fully closed, the grip site near the grasp point."""
+    tool = task.tool_pose()
+    grasp = tool[:3] + geo.quat_rotate(tool[3:], grasp_local)
+    g = task.gripper_state()
+    return 0.3 < g < CLOSED_EMPTY and float(np.linalg.norm(task.ee_pose()[:3] - grasp)) < HELD_DIST
+
+
+_AFTER_GRASP = ("lift", "carry", "approach_itch", "touch", "scratch")
+
+
 class ItchScratchExpert(ScriptedExpert):
+    _grasp_local: FloatArray = np.zeros(3)
+
+    def act(self, task: Task) -> FloatArray:
+        # A person who sees the grasp miss (or the tool slip) goes back and grasps it again; without this the
+        # tip goals (itch minus the tip's offset in the hand) would steer the empty hand far off the bed.
+        if (
+            self.phase in _AFTER_GRASP
+            and isinstance(task, ItchScratchTask)
+            and not (self.phase == "lift" and self._p.elapsed < 0.3)  # the fingers are still settling
+            and not _holds_tool(task, self._grasp_local)
+        ):
+            self.reset(task)
+        return super().act(task)
+
     def plan(self, task: Task) -> list[Segment]:
         t = _as_itch(task)
         r = self.rng
@@ -93,9 +128,16 @@ class ItchScratchExpert(ScriptedExpert):
             turn = float(geo.yaw_of(_as_itch(tk).tool_pose()[3:])) - tool_yaw0  # follow the tool if it turns
             return _hand_quat(_wrap(grasp_yaw + turn), 0.0, 0.0)
 
+        tool0 = t.tool_pose()
+        local = np.array([TOOL_TIP[0] - GRASP_FROM_TIP, 0.0, grasp_dz - (TOOL_HEAD_RADIUS - TOOL_HANDLE_HALF[2])])
+        axis_y = float(geo.quat_rotate(tool0[3:], np.array([1.0, 0.0, 0.0]))[1])
+        y0 = float((tool0[:3] + geo.quat_rotate(tool0[3:], local))[1])
+        if axis_y > 0.5 and y0 > GRASP_MAX_Y:  # slide the grasp along the handle, away from the pedestal
+            local[0] = max(GRASP_MIN_LOCAL_X, local[0] - (y0 - GRASP_MAX_Y) / axis_y)
+        self._grasp_local = local
+
         def grasp_point(tk: Task) -> FloatArray:
             tool = _as_itch(tk).tool_pose()
-            local = np.array([TOOL_TIP[0] - GRASP_FROM_TIP, 0.0, grasp_dz - (TOOL_HEAD_RADIUS - TOOL_HANDLE_HALF[2])])
             return tool[:3] + geo.quat_rotate(tool[3:], local)
 
         def above_tool(tk: Task) -> FloatArray:
@@ -123,7 +165,9 @@ class ItchScratchExpert(ScriptedExpert):
             # The hand yaw that turns the tool's horizontal direction to ``yaw`` (for a level, down hand).
             phi0 = float(np.arctan2(*geo.quat_rotate(_DOWN, offset)[[1, 0]]))
             hand_q = _hand_quat(_wrap(yaw - phi0), yaw, pitch)
-            return np.concatenate([tip_goal - geo.quat_rotate(hand_q, offset), hand_q])
+            hand = tip_goal - geo.quat_rotate(hand_q, offset)
+            hand[2] = np.clip(hand[2], *HAND_Z_RANGE)
+            return np.concatenate([hand, hand_q])
 
         def itch(tk: Task) -> tuple[FloatArray, FloatArray]:
             pose = _as_itch(tk).itch_pose()
@@ -140,9 +184,19 @@ class ItchScratchExpert(ScriptedExpert):
             pos, n = itch(tk)
             return hand_for_tip(tk, pos + n * (TOOL_HEAD_RADIUS + stand_off))
 
+        # Near the edge of the arm's reach the hand settles short of the goal, the tip hovering beside the itch;
+        # a person sees it and pushes on: an integral on the tip's error (at most 4 cm per axis).
+        tip_correction = np.zeros(3)
+
         def on_itch(tk: Task) -> FloatArray:
             pos, n = itch(tk)
-            return hand_for_tip(tk, pos + n * (TOOL_HEAD_RADIUS - press))
+            tip_goal = pos + n * (TOOL_HEAD_RADIUS - press)
+            err = tip_goal - _as_itch(tk).tool_tip()
+            if float(np.linalg.norm(err)) < 0.1:
+                tip_correction[:] = np.clip(
+                    tip_correction + TIP_GAIN * DT * err, -TIP_CORRECTION_MAX, TIP_CORRECTION_MAX
+                )
+            return hand_for_tip(tk, tip_goal + tip_correction)
 
         fast, slow = float(r.uniform(0.2, 0.3)), float(r.uniform(0.05, 0.08))
         pick = [
@@ -157,5 +211,4 @@ class ItchScratchExpert(ScriptedExpert):
             Segment("touch", on_itch, CLOSE, speed=slow * 0.6, tol=0.004, timeout=0.3),
             Segment("scratch", on_itch, CLOSE, speed=slow * 0.6, dwell=2.0, timeout=0.3),
         ]
-        holding = t.gripper_state() > 0.3 and float(np.linalg.norm(t.ee_pose()[:3] - grasp_point(t))) < 0.04
-        return scratch if holding else pick + scratch
+        return scratch if _holds_tool(t, local) else pick + scratch
