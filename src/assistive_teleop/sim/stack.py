@@ -20,7 +20,7 @@ def _make_stack_env(kwargs: dict[str, Any]) -> Any:
     from robosuite.models.objects import BoxObject
     from robosuite.utils.placement_samplers import SequentialCompositeSampler, UniformRandomSampler
 
-    class _Stack(Stack):  # type: ignore[misc]
+    class _Stack(Stack):
         """robosuite Stack with the paper's colours and randomisation."""
 
         def _load_model(self) -> None:
@@ -32,23 +32,37 @@ def _make_stack_env(kwargs: dict[str, Any]) -> Any:
             # Blue: +-5 cm planar, +-45 deg yaw about a nominal spot; orange: +-5 cm planar, fixed yaw.
             sampler.append_sampler(
                 UniformRandomSampler(
-                    name="BlueSampler", mujoco_objects=self.cubeA, x_range=[-0.05, 0.05], y_range=[-0.15, -0.05],
-                    rotation=(-np.pi / 4, np.pi / 4), ensure_object_boundary_in_range=False,
-                    ensure_valid_placement=True, reference_pos=self.table_offset, z_offset=0.01, rng=self.rng,
+                    name="BlueSampler",
+                    mujoco_objects=self.cubeA,
+                    x_range=[-0.05, 0.05],
+                    y_range=[-0.15, -0.05],
+                    rotation=(-np.pi / 4, np.pi / 4),
+                    ensure_object_boundary_in_range=False,
+                    ensure_valid_placement=True,
+                    reference_pos=self.table_offset,
+                    z_offset=0.01,
+                    rng=self.rng,
                 )
             )
             sampler.append_sampler(
                 UniformRandomSampler(
-                    name="OrangeSampler", mujoco_objects=self.cubeB, x_range=[-0.05, 0.05], y_range=[0.05, 0.15],
-                    rotation=0.0, ensure_object_boundary_in_range=False, ensure_valid_placement=True,
-                    reference_pos=self.table_offset, z_offset=0.01, rng=self.rng,
+                    name="OrangeSampler",
+                    mujoco_objects=self.cubeB,
+                    x_range=[-0.05, 0.05],
+                    y_range=[0.05, 0.15],
+                    rotation=0.0,
+                    ensure_object_boundary_in_range=False,
+                    ensure_valid_placement=True,
+                    reference_pos=self.table_offset,
+                    z_offset=0.01,
+                    rng=self.rng,
                 )
             )
             self.placement_initializer = sampler
             from robosuite.models.tasks import ManipulationTask
 
             self.model = ManipulationTask(
-                mujoco_arena=self.model.mujoco_arena,
+                mujoco_arena=self.model.mujoco_arena,  # type: ignore[has-type]
                 mujoco_robots=[robot.robot_model for robot in self.robots],
                 mujoco_objects=[self.cubeA, self.cubeB],
             )

@@ -5,8 +5,8 @@ Light to import (no torch) so that ``assistive-teleop --help`` stays fast.
 
 from __future__ import annotations
 
-import shlex
 import dataclasses
+import shlex
 import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
