@@ -228,6 +228,26 @@ def test_itch_expert_picks_up_the_tool(itch: ItchScratchTask) -> None:
     assert np.linalg.norm(itch.tool_tip() - itch.itch_pose()[:3]) < d0
 
 
+def test_itch_expert_grasps_again_when_the_tool_leaves_the_hand(itch: ItchScratchTask) -> None:
+    itch.reset(2)
+    start = itch.tool_pose()
+    expert = make_expert("itch_scratch", seed=2)
+    expert.reset(itch)
+    for _ in range(400):
+        itch.step(expert.act(itch))
+        if expert.phase == "carry":
+            break
+    assert expert.phase == "carry"  # lifted with the tool in the hand
+    _set_free_body(itch, start[:3], start[3:])  # the tool is back on the tray: the grasp 'missed'
+    itch.sim.forward()
+    phases = []
+    for _ in range(40):
+        itch.step(expert.act(itch))
+        phases.append(expert.phase)
+    assert phases[-1] in ("approach", "descend")  # re-planned the grasp instead of carrying the empty hand
+    assert itch.ee_pose()[2] < 1.2  # the hand stays over the table, not off towards a far-away tip goal
+
+
 def test_drinking_expert_lifts_the_mug(drink: DrinkingTask) -> None:
     drink.reset(2)
     expert = make_expert("drinking", seed=2)
