@@ -104,6 +104,11 @@ class ScriptedExpert(ABC):
         return self._p.index >= len(self.segments)
 
     @property
+    def segments_done(self) -> int:
+        """How many segments of the current plan are finished."""
+        return self._p.index
+
+    @property
     def phase(self) -> str:
         return self.segments[self._p.index].name if not self.done else "done"
 

@@ -52,12 +52,14 @@ class OperatorConfig:
     Attributes:
         grasp_tolerance: m; a forecast close command whose predicted end-effector position is farther than
             this (plus half the object's largest extent) from the object in slot 0 is a grasp 'on nothing'.
-        lookahead_steps: how far into the forecast the operator looks for that grasp (a person reads the
-            near future most carefully).
+        lookahead_steps: how far into the forecast the operator reads, for that grasp and for leaving the
+            workspace (a person reads the near future most carefully).
         stall_window_s, stall_distance: the arm moved less than ``stall_distance`` (m) in ``stall_window_s``.
         progress_timeout_s: the task's plan (what the expert would still have to do) has not got shorter
             for this long while the robot drove: it is wandering, not working.
-        nudge_s: length of one intervention; the expert drives for this long, then hands back.
+        nudge_s, max_nudge_s: one intervention lasts at least ``nudge_s`` and until the expert has carried out
+            the next gripper change of its plan (the grasp, or the release) — a person nudges past the hard
+            part, then hands back — but no longer than ``max_nudge_s``.
         cooldown_s: after a hand-back, forecast-based take-overs wait this long (stalls still count).
         workspace_low, workspace_high: a forecast target outside this box is 'leaving the workspace'.
         give_up_after: after this many interventions the operator finishes the episode itself, as a person
@@ -70,10 +72,11 @@ class OperatorConfig:
     stall_distance: float = 0.01
     progress_timeout_s: float = 8.0
     nudge_s: float = 1.5
+    max_nudge_s: float = 8.0
     cooldown_s: float = 1.5
     workspace_low: tuple[float, float, float] = tuple(WORKSPACE_LOW)
     workspace_high: tuple[float, float, float] = tuple(WORKSPACE_HIGH)
-    give_up_after: int = 6
+    give_up_after: int = 4
 
     def __post_init__(self) -> None:
         for name in ("grasp_tolerance", "stall_window_s", "stall_distance", "nudge_s"):
@@ -109,6 +112,8 @@ class SimulatedOperator:
     ask_for_help: AskForHelp | None = None
     help_requests: int = 0
     _nudge_left: int = 0
+    _nudge_steps: int = 0
+    _milestone_segment: int = 0
     _cooldown: int = 0
     _positions: deque[FloatArray] = field(default_factory=deque)
     _best_remaining: int = 1 << 30
@@ -130,7 +135,7 @@ class SimulatedOperator:
         cfg = self.config
         actions = forecast.actions[steps_into_forecast:]
         low, high = np.asarray(cfg.workspace_low), np.asarray(cfg.workspace_high)
-        targets = actions[:, :3]
+        targets = actions[: cfg.lookahead_steps, :3]  # the near future, which a person reads
         if np.any(targets < low) or np.any(targets > high):
             return TakeoverReason.LEAVES_WORKSPACE
         # The first predicted open -> close command switch (or an immediate close while the hand is open):
@@ -174,7 +179,11 @@ class SimulatedOperator:
         if self.in_control:
             action = self.expert.act(task)
             self._nudge_left -= 1
-            if self._nudge_left <= 0 and self.interventions < self.config.give_up_after:
+            self._nudge_steps += 1
+            milestone = self.expert.segments_done > self._milestone_segment
+            long_enough = self._nudge_left <= 0 and milestone
+            too_long = self._nudge_steps >= self.config.max_nudge_s * CONTROL_FREQ
+            if (long_enough or too_long) and self.interventions < self.config.give_up_after:
                 self.in_control = False  # hand back: the forecast resumes from the real past
                 self._cooldown = int(self.config.cooldown_s * CONTROL_FREQ)
                 self._positions.clear()
@@ -201,7 +210,12 @@ class SimulatedOperator:
         self.interventions += 1
         self.reasons.append(reason)
         self._nudge_left = int(self.config.nudge_s * CONTROL_FREQ)
+        self._nudge_steps = 0
         self.expert.reset(self.task)  # re-plan from the scene as it is now
+        # A person nudges past the hard part: through the plan's next gripper change (the grasp, or the release).
+        segs = self.expert.segments
+        changes = [i for i in range(1, len(segs)) if segs[i].gripper != segs[0].gripper]
+        self._milestone_segment = changes[0] if changes else len(segs) - 1
         self._positions.clear()
         self._since_progress = 0
 
