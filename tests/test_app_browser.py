@@ -50,6 +50,22 @@ def _wait(cond: Callable[[], bool], what: str, timeout: float = 60.0) -> None:
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
+def _settled_screenshot(page, timeout: float = 20.0) -> bytes:
+    """A screenshot once the page has finished redrawing: two in a row, half a second apart, are identical.
+
+    Software WebGL on a loaded machine can take seconds to show a change; a fixed sleep made this test flaky.
+    """
+    last = page.screenshot()
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        time.sleep(0.5)
+        shot = page.screenshot()
+        if shot == last:
+            return shot
+        last = shot
+    return last
+
+
 def _pixels(png: bytes) -> np.ndarray:
     import cv2
 
@@ -122,22 +138,23 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
             # Both paths on their own: the robot and the ghost hidden (nothing can occlude), the camera close.
             v = session.view()
             assert v.forecast_ee is not None
-            centre = np.concatenate([v.forecast_ee, v.past_ee[-20:]]).mean(axis=0)
+            # Close on the forecast: the tiny test model's forecast is only a few centimetres long.
+            centre = np.concatenate([v.forecast_ee, v.past_ee[-5:]]).mean(axis=0)
             camera = next(iter(app.server.get_clients().values())).camera
-            camera.position = tuple(centre + np.array([0.12, -0.25, 0.2]))
+            camera.position = tuple(centre + np.array([0.05, -0.10, 0.08]))
             camera.look_at = tuple(centre)  # after position: setting the position moves look_at along
             app.mj.set_visible(False)
             app.ghost.frame.visible = False
-            time.sleep(2.0)
-            paths = page.screenshot()
+            time.sleep(1.0)
+            paths = _settled_screenshot(page)
             app.overlay.set_visible(False)
             time.sleep(1.0)
-            nothing = page.screenshot()
+            nothing = _settled_screenshot(page)
             app.overlay.set_visible(True)
             app.mj.set_visible(True)
             app.ghost.frame.visible = True
             time.sleep(1.0)
-            scene = page.screenshot()
+            scene = _settled_screenshot(page)
             if SHOTS:
                 Path(SHOTS).mkdir(parents=True, exist_ok=True)
                 for name, png in (("paths", paths), ("nothing", nothing), ("scene", scene)):
