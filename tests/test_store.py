@@ -240,7 +240,7 @@ def test_kill_minus_nine_writer_loses_no_committed_episode(tmp_path: Path) -> No
     assert len(committed) >= 3, "the writer never got to commit; make the sleeps longer"
     with EpisodeStore.open(path, "a") as store:  # appending after the crashes works and repairs the main file
         n_before = len(store)
-        store.append(make_episode(n_before, T=300, sim_dim=120))
+        store.append(make_episode(n_before, T=300, success=n_before % 4 != 1, sim_dim=120))
     with EpisodeStore.open(path) as store:
         assert store.names() == [f"demo_{i}" for i in range(n_before + 1)]
         for i in range(n_before + 1):
