@@ -197,10 +197,20 @@ class Task(ABC):
 
     def ee_pose(self) -> FloatArray:
         """World pose (7,) of the grip site, the frame the controller tracks."""
+        return self.site_pose(self._grip_site)
+
+    def body_pose(self, body_id: int) -> FloatArray:
+        """World pose (7,) of a MuJoCo body: position + canonical xyzw quaternion."""
         data = self.env.sim.data
-        pos = np.array(data.site_xpos[self._grip_site])
-        mat = np.array(data.site_xmat[self._grip_site]).reshape(3, 3)
-        return np.concatenate([pos, _mat_to_quat(mat)])
+        return np.concatenate(
+            [np.array(data.body_xpos[body_id]), geo.quat_canonical(np.roll(data.body_xquat[body_id], -1))]
+        )
+
+    def site_pose(self, site_id: int) -> FloatArray:
+        """World pose (7,) of a MuJoCo site: position + canonical xyzw quaternion."""
+        data = self.env.sim.data
+        mat = np.array(data.site_xmat[site_id]).reshape(3, 3)
+        return np.concatenate([np.array(data.site_xpos[site_id]), _mat_to_quat(mat)])
 
     def gripper_state(self) -> float:
         """0 fully open .. 1 fully closed, from the finger separation."""

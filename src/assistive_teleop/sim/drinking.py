@@ -97,9 +97,7 @@ class DrinkingTask(Task):
 
     def mug_pose(self) -> FloatArray:
         """World pose (7,) of the mug body (origin at the centre of its cylinder)."""
-        data = self.env.sim.data
-        bid = self.env.object_body_id
-        return np.concatenate([np.array(data.body_xpos[bid]), geo.quat_canonical(np.roll(data.body_xquat[bid], -1))])
+        return self.body_pose(self.env.object_body_id)
 
     def straw_tip(self) -> FloatArray:
         """World position (3,) of the straw's tip."""
@@ -108,12 +106,7 @@ class DrinkingTask(Task):
 
     def mouth_pose(self) -> FloatArray:
         """World pose (7,) of the mouth site (z axis pointing out of the face, forwards and down)."""
-        from scipy.spatial.transform import Rotation
-
-        data = self.env.sim.data
-        mat = np.array(data.site_xmat[self._mouth_site]).reshape(3, 3)
-        quat = geo.quat_canonical(Rotation.from_matrix(mat).as_quat())
-        return np.concatenate([np.array(data.site_xpos[self._mouth_site]), quat])
+        return self.site_pose(self._mouth_site)
 
     def entity_poses(self) -> FloatArray:
         return np.stack([np.concatenate([self.straw_tip(), self.mug_pose()[3:]]), self.mouth_pose()])

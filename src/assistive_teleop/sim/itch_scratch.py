@@ -161,9 +161,7 @@ class ItchScratchTask(Task):
 
     def tool_pose(self) -> FloatArray:
         """World pose (7,) of the tool body."""
-        data = self.env.sim.data
-        bid = self.env.object_body_id
-        return np.concatenate([np.array(data.body_xpos[bid]), geo.quat_canonical(np.roll(data.body_xquat[bid], -1))])
+        return self.body_pose(self.env.object_body_id)
 
     def tool_tip(self) -> FloatArray:
         """World position (3,) of the tool head's centre."""
@@ -172,13 +170,7 @@ class ItchScratchTask(Task):
 
     def itch_pose(self) -> FloatArray:
         """World pose (7,) of the itch site (z axis along the skin's outward normal)."""
-        data = self.env.sim.data
-        mat = np.array(data.site_xmat[self._itch_site]).reshape(3, 3)
-        from scipy.spatial.transform import Rotation
-
-        return np.concatenate(
-            [np.array(data.site_xpos[self._itch_site]), geo.quat_canonical(Rotation.from_matrix(mat).as_quat())]
-        )
+        return self.site_pose(self._itch_site)
 
     def entity_poses(self) -> FloatArray:
         tool = self.tool_pose()

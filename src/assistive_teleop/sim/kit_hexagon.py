@@ -219,9 +219,7 @@ class KitHexagonTask(Task):
 
     def hexagon_pose(self) -> FloatArray:
         """The hexagon's world pose, its 6-fold symmetry resolved to the orientation nearest the slot's."""
-        data, bid = self.env.sim.data, self.env.hexagon_body_id
-        raw = np.concatenate([np.array(data.body_xpos[bid]), geo.quat_canonical(np.roll(data.body_xquat[bid], -1))])
-        return resolve_hexagon_symmetry(raw, SLOT_YAW)
+        return resolve_hexagon_symmetry(self.body_pose(self.env.hexagon_body_id), SLOT_YAW)
 
     def entity_poses(self) -> FloatArray:
         return np.stack([self.hexagon_pose(), self.slot_pose()])

@@ -84,15 +84,8 @@ class StackTask(Task):
     def _build_env(self, robot: str, seed: int) -> Any:
         return _make_stack_env(self._env_kwargs(robot, seed))
 
-    def _body_pose(self, body_id: int) -> FloatArray:
-        from assistive_teleop import geometry as geo
-
-        data = self.env.sim.data
-        q_wxyz = np.array(data.body_xquat[body_id])
-        return np.concatenate([np.array(data.body_xpos[body_id]), geo.quat_canonical(np.roll(q_wxyz, -1))])
-
     def entity_poses(self) -> FloatArray:
-        return np.stack([self._body_pose(self.env.cubeA_body_id), self._body_pose(self.env.cubeB_body_id)])
+        return np.stack([self.body_pose(self.env.cubeA_body_id), self.body_pose(self.env.cubeB_body_id)])
 
     def success(self) -> bool:
         return bool(self.env._check_success())
