@@ -206,6 +206,11 @@ class Task(ABC):
             [np.array(data.body_xpos[body_id]), geo.quat_canonical(np.roll(data.body_xquat[body_id], -1))]
         )
 
+    def body_point(self, body_id: int, offset: NDArray[np.floating]) -> FloatArray:
+        """World position (3,) of a point fixed in a body's frame (a tool tip, a straw tip)."""
+        pose = self.body_pose(body_id)
+        return pose[:3] + geo.quat_rotate(pose[3:], offset)
+
     def site_pose(self, site_id: int) -> FloatArray:
         """World pose (7,) of a MuJoCo site: position + canonical xyzw quaternion."""
         data = self.env.sim.data

@@ -101,8 +101,7 @@ class DrinkingTask(Task):
 
     def straw_tip(self) -> FloatArray:
         """World position (3,) of the straw's tip."""
-        pose = self.mug_pose()
-        return pose[:3] + geo.quat_rotate(pose[3:], STRAW_TIP)
+        return self.body_point(self.env.object_body_id, STRAW_TIP)
 
     def mouth_pose(self) -> FloatArray:
         """World pose (7,) of the mouth site (z axis pointing out of the face, forwards and down)."""

@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from assistive_teleop import geometry as geo
 from assistive_teleop import spec
 from assistive_teleop.sim.base import CONTROL_FREQ, FloatArray, Task
 from assistive_teleop.sim.humanoid import Figure, HumanoidScene, Placement, lying_supine, make_scene_env
@@ -165,8 +164,7 @@ class ItchScratchTask(Task):
 
     def tool_tip(self) -> FloatArray:
         """World position (3,) of the tool head's centre."""
-        pose = self.tool_pose()
-        return pose[:3] + geo.quat_rotate(pose[3:], TOOL_TIP)
+        return self.body_point(self.env.object_body_id, TOOL_TIP)
 
     def itch_pose(self) -> FloatArray:
         """World pose (7,) of the itch site (z axis along the skin's outward normal)."""
