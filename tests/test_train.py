@@ -155,6 +155,7 @@ def test_train_and_finetune_commands_read_stores_and_record_their_data(
     assert rec["data"] == [{"path": str(store), "sha256": file_sha256(store)}]
     assert rec["valid_episodes"] == 1 and rec["train_episodes"] == 10  # demo 9 is the store's 'valid' split
     assert rec["steps"] == 2 and rec["command"].startswith("assistive-teleop train --data")
+    assert "--object-loss" in rec["command"].split() and "True" not in rec["command"].split()
     ft = tmp_path / "ft"
     main(["finetune", "--init", str(out / "best"), "--data", str(store), "--out", str(ft), "--steps", "1"])
     rec = json.loads((ft / "best" / "config.json").read_text())["training"]

@@ -96,7 +96,10 @@ def _command_line(cmd: TrainCommand | FinetuneCommand, name: str) -> str:
         if v is None:
             continue
         flag = "--" + f.name.replace("_", "-")
-        parts += [flag, *map(str, v)] if isinstance(v, tuple) else [flag, str(v)]
+        if isinstance(v, bool):  # tyro's boolean flags: --x / --no-x, never "--x True"
+            parts.append(flag if v else "--no-" + f.name.replace("_", "-"))
+        else:
+            parts += [flag, *map(str, v)] if isinstance(v, tuple) else [flag, str(v)]
     return shlex.join(parts)
 
 
