@@ -191,6 +191,9 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
             _wait(lambda: float((session._human_goal[:3] - start[:3]) @ axis) > 0.02, "the gizmo drag", timeout=30)
             goal = session._human_goal.copy()
             _wait(lambda: np.allclose(session.view().target[:3], goal[:3], atol=1e-6), "the arm target to reach it")
+            if session.view().gripper_cmd == 1.0:  # the model had already commanded a close: open it first
+                page.get_by_role("button", name=re.compile(r"Gripper: open")).click()
+                _wait(lambda: session.view().gripper_cmd == 0.0, "the gripper to open")
             page.get_by_role("button", name=re.compile(r"Gripper: close")).click()
             _wait(lambda: session.view().gripper_cmd == 1.0, "the gripper toggle")
             _wait(lambda: len(session.rec) >= n_robot + 25, "human steps")
