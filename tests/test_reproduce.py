@@ -1,45 +1,149 @@
-"""The reproduce pipeline's bookkeeping: stages complete once, are skipped on a re-run, refuse unknown names."""
+"""The reproduce pipeline: the job graph runs each job once, resumes, isolates failures; the table merges jobs."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
 from assistive_teleop.cli import main
-from assistive_teleop.errors import ConfigError
-from assistive_teleop.reproduce import ReproduceCommand, _Stages, reproduce
+from assistive_teleop.errors import ConfigError, DatasetError
+from assistive_teleop.eval.harness import EpisodeResult
+from assistive_teleop.eval.report import read_episodes, write_report
+from assistive_teleop.jobgraph import Job, JobFailed, run_graph
+from assistive_teleop.reproduce import EVAL_SEED, ReproduceCommand, _jobs, reproduce, write_table
+
+# Job functions run in spawned worker processes, so they live at module level and leave traces in files.
 
 
-def test_a_completed_stage_is_skipped_and_a_failed_one_reruns(tmp_path):
-    st = _Stages(tmp_path)
-    calls = []
-
-    def work():
-        calls.append(1)
-        return {"value": 3}
-
-    assert st.run("corpus", work)["value"] == 3
-    assert st.run("corpus", work)["value"] == 3
-    assert calls == [1]
-    assert json.loads((tmp_path / "stages" / "corpus.json").read_text())["value"] == 3
-
-    def boom():
-        raise RuntimeError("killed half-way")
-
-    with pytest.raises(RuntimeError):
-        st.run("pretrain", boom)
-    assert st.done("pretrain") is None  # no marker: the next run starts the stage again
-    assert not (tmp_path / "stages" / "pretrain.json.tmp").exists()
+def _touch(path: str, value: int) -> dict[str, int]:
+    with open(path, "a") as f:
+        f.write(f"{value}\n")
+    return {"value": value}
 
 
-def test_unknown_stage_is_refused(tmp_path):
+def _boom(path: str) -> dict[str, int]:
+    with open(path, "a") as f:
+        f.write("boom\n")
+    raise RuntimeError("killed half-way")
+
+
+def test_jobs_run_once_in_dependency_order_and_are_skipped_on_a_rerun(tmp_path: Path) -> None:
+    trace = str(tmp_path / "trace.txt")
+    jobs = [
+        Job("b", _touch, dict(path=trace, value=2), after=("a",)),
+        Job("a", _touch, dict(path=trace, value=1)),
+        Job("c/x", _touch, dict(path=trace, value=3), after=("a", "b")),
+    ]
+    seen = []
+    out = run_graph(jobs, tmp_path / "stages", workers=2, on_done=lambda n, r: seen.append(n))
+    assert {k: v["value"] for k, v in out.items()} == {"a": 1, "b": 2, "c/x": 3}
+    assert Path(trace).read_text().split() == ["1", "2", "3"]
+    assert seen == ["a", "b", "c/x"]
+    assert json.loads((tmp_path / "stages" / "c" / "x.json").read_text())["value"] == 3
+    assert "=== done" in (tmp_path / "stages" / "logs" / "c" / "x.log").read_text()
+    run_graph(jobs, tmp_path / "stages", workers=2)
+    assert Path(trace).read_text().split() == ["1", "2", "3"]  # nothing ran again
+
+
+def test_a_failed_job_fails_its_dependents_only_and_reruns_next_time(tmp_path: Path) -> None:
+    trace = str(tmp_path / "trace.txt")
+    jobs = [
+        Job("bad", _boom, dict(path=trace)),
+        Job("after_bad", _touch, dict(path=trace, value=1), after=("bad",)),
+        Job("after_after", _touch, dict(path=trace, value=2), after=("after_bad",)),
+        Job("independent", _touch, dict(path=trace, value=3)),
+    ]
+    with pytest.raises(JobFailed) as e:
+        run_graph(jobs, tmp_path / "stages", workers=1)
+    assert "bad: RuntimeError: killed half-way" in str(e.value)
+    assert "after_after: needs failed job(s) ['after_bad']" in str(e.value)
+    assert sorted(Path(trace).read_text().split()) == ["3", "boom"]
+    assert "RuntimeError: killed half-way" in (tmp_path / "stages" / "logs" / "bad.log").read_text()
+    assert not (tmp_path / "stages" / "bad.json").exists()
+    with pytest.raises(JobFailed):  # a re-run tries the failed job again, and skips the one that completed
+        run_graph(jobs, tmp_path / "stages", workers=1)
+    assert sorted(Path(trace).read_text().split()) == ["3", "boom", "boom"]
+
+
+def test_bad_graphs_are_refused(tmp_path: Path) -> None:
+    t = str(tmp_path / "t")
+    with pytest.raises(ConfigError, match="unknown job"):
+        run_graph([Job("a", _touch, dict(path=t, value=1), after=("nope",))], tmp_path)
+    with pytest.raises(ConfigError, match="unique"):
+        run_graph([Job("a", _touch, dict(path=t, value=1)), Job("a", _touch, dict(path=t, value=1))], tmp_path)
+    cycle = [
+        Job("a", _touch, dict(path=t, value=1), after=("b",)),
+        Job("b", _touch, dict(path=t, value=1), after=("a",)),
+    ]
+    with pytest.raises(ConfigError, match="cycle"):
+        run_graph(cycle, tmp_path)
+
+
+def test_the_paper_graph(tmp_path: Path) -> None:
+    jobs = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path), tmp_path / "cpu", tmp_path / "results")}
+    assert jobs["pretrain"].after == ("corpus",)
+    assert jobs["corpus"].kwargs["robot"] == "Sawyer" and jobs["corpus"].kwargs["max_steps"] == 899
+    assert set(jobs["train/kit_hexagon/finetuned"].after) == {"pretrain", "demos/kit_hexagon"}
+    assert jobs["train/kit_hexagon/scratch"].after == ("demos/kit_hexagon",)
+    assert "init" not in jobs["train/kit_hexagon/scratch"].kwargs
+    ft, sc = jobs["train/stack/finetuned"].kwargs, jobs["train/stack/scratch"].kwargs
+    assert ft["time_budget_min"] == sc["time_budget_min"] and ft["threads"] == sc["threads"] == 1
+    assert jobs["eval/stack/manual"].after == ()
+    assert jobs["eval/stack/auto_scratch"].after == ("train/stack/scratch",)
+    assert jobs["eval/stack/assistive"].after == ("train/stack/finetuned",)
+    assert jobs["ablation/train"].kwargs["object_loss"] is False
+    demo_seeds = max(j.kwargs["seed"] + j.kwargs["episodes"] for n, j in jobs.items() if n.startswith("demos/"))
+    assert demo_seeds < EVAL_SEED
+    assert [n for n in jobs if n.startswith("demos/")] == [f"demos/{t}" for t in ReproduceCommand().tasks]
+
+
+def test_unknown_stage_and_missing_inputs_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="unknown stage"):
         reproduce(ReproduceCommand(out=tmp_path, stages=("corpus", "magic")))
+    with pytest.raises(ConfigError, match=r"job pretrain needs \['corpus'\].*add their stage"):
+        reproduce(ReproduceCommand(out=tmp_path, stages=("pretrain",)))
 
 
-def test_cli_reports_project_errors_without_a_traceback(tmp_path, capsys):
+def test_cli_reports_project_errors_without_a_traceback(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as e:
         main(["reproduce", "--out", str(tmp_path), "--stages", "magic"])
     assert e.value.code == 2
     assert "error: unknown stage(s) ['magic']" in capsys.readouterr().err
+
+
+def _ep(task: str, mode: str, seed: int, success: bool) -> EpisodeResult:
+    return EpisodeResult(task, mode, seed, success, 100, 1.5 if mode == "assistive" else 0.0, 1, 10, "a; b", 0)
+
+
+def test_the_table_merges_completed_eval_jobs_only(tmp_path: Path) -> None:
+    root = tmp_path / "cpu"
+    for task, mode, ok, marked in [
+        ("stack", "manual", [True, True], True),
+        ("stack", "assistive", [True, False], True),
+        ("nut_round", "manual", [False, True], False),  # still running: no marker yet
+    ]:
+        write_report([_ep(task, mode, 7 + i, s) for i, s in enumerate(ok)], root / "eval" / task / mode, {})
+        if marked:
+            (root / "stages" / "eval" / task).mkdir(parents=True, exist_ok=True)
+            (root / "stages" / "eval" / task / f"{mode}.json").write_text("{}")
+    table = write_table(root, tmp_path / "table1", {"command": "x"})
+    assert table is not None
+    assert set(table["tasks"]) == {"stack"}
+    assert table["tasks"]["stack"]["assistive"]["success_rate"] == 0.5
+    assert table["tasks"]["stack"]["assistive"]["manual_time_s"] == 1.5
+    assert (tmp_path / "table1" / "table.md").is_file()
+
+
+def test_episodes_csv_round_trips_and_foreign_files_are_refused(tmp_path: Path) -> None:
+    eps = [_ep("stack", "assistive", 3, True), _ep("stack", "manual", 4, False)]
+    write_report(eps, tmp_path, {})
+    assert sorted(read_episodes(tmp_path / "episodes.csv"), key=lambda r: r.seed) == eps
+    (tmp_path / "foreign.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(DatasetError, match=r"not an episodes\.csv"):
+        read_episodes(tmp_path / "foreign.csv")
+    bad = (tmp_path / "episodes.csv").read_text().replace("True", "maybe")
+    (tmp_path / "bad.csv").write_text(bad)
+    with pytest.raises(DatasetError, match=r"row 2"):
+        read_episodes(tmp_path / "bad.csv")

@@ -1,43 +1,48 @@
-"""``assistive-teleop reproduce``: the whole paper in one command, stage by stage, resumable.
+"""``assistive-teleop reproduce``: the whole paper in one command, resumable.
 
-Stages (each writes ``OUT/stages/<name>.json`` when it completes and is skipped on a re-run; a stage killed
-half-way resumes, because collection skips stored seeds and training resumes from its last checkpoint):
+The paper is a graph of jobs (``jobgraph``), each on one core, started as soon as its inputs exist:
 
-1. ``corpus``      pick-and-place demonstrations with the *other* robot (Sawyer), >= 533 episodes < 900 steps
-2. ``pretrain``    the forecaster on the corpus
-3. ``demos``       per task, its few-shot demonstrations (35/50/35/35/50/57/35) on training seeds
-4. ``finetune``    per task, the pretrained model fine-tuned, and a model from scratch, under the same time
-                   budget (run side by side, one thread each, so neither gets more of the machine)
-5. ``ablation``    task B fine-tuned without the object loss (paper: 0.70 -> 0.58)
-6. ``eval``        Table 1 on held-out scenes (50 per task, 57 for F), all four modes
-7. ``transfer``    the pretrained model on pick-and-place with the tasks' robot (Panda): 50 training scenes
-                   (the corpus's seeds, sim-to-sim / cross-robot) and 50 unseen ones
+- ``corpus``                 pick-and-place demonstrations with the *other* robot (Sawyer), >= 533 episodes
+                             under 900 steps
+- ``pretrain``               the forecaster on the corpus
+- ``demos/<task>``           the task's few-shot demonstrations (35/50/35/35/50/57/35) on training seeds
+- ``train/<task>/finetuned`` the pretrained model fine-tuned on them, and ``train/<task>/scratch`` a model
+                             from scratch, under the same time budget and one thread each
+- ``eval/<task>/<mode>``     Table 1 on held-out scenes (50 per task, 57 for F), one job per mode; the table
+                             (``results/<preset>/table1``) is rewritten after each, so it always shows every
+                             row measured so far
+- ``ablation/...``           task B fine-tuned without the object loss (paper: 0.70 -> 0.58)
+- ``transfer/...``           the pretrained model on pick-and-place with the tasks' robot (Panda): 50 of the
+                             corpus's (training) scenes and 50 unseen ones
+
+Jobs are listed task by task, so the table fills in row by row. A job that completed is skipped on a re-run;
+one killed half-way resumes (collection skips stored seeds, training resumes from its last checkpoint).
 This module ties the wings together (like ``cli``): it only calls the library functions the subcommands call.
 """
 
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import shlex
 import sys
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 from assistive_teleop.errors import ConfigError
+from assistive_teleop.jobgraph import Job, done_jobs, run_graph
 
 __all__ = ["PAPER_TASKS", "ReproduceCommand", "reproduce"]
 
 PAPER_TASKS = ("stack", "nut_round", "kit_hexagon", "drawer_open", "bowl_in_drawer", "itch_scratch", "drinking")
-STAGES = ("corpus", "pretrain", "demos", "finetune", "ablation", "eval", "transfer")
+STAGES = ("corpus", "pretrain", "demos", "train", "eval", "ablation", "transfer")
+TABLE_MODES = ("manual", "auto_scratch", "auto_pretrained", "assistive")
 
 # Seed ranges: training scenes from 0, evaluation scenes from EVAL_SEED; never overlapping.
 CORPUS_SEED = 0
 DEMO_SEED = 0
-EVAL_SEED = 1_000_000
+# 2_000_000: the stack scenes from 1_000_000 were looked at while the simulated operator was being written.
+EVAL_SEED = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -51,168 +56,159 @@ class ReproduceCommand:
     """Where the report goes (default: results/<preset>)."""
     tasks: tuple[str, ...] = PAPER_TASKS
     stages: tuple[str, ...] = STAGES
-    """Run only these stages (their inputs must exist)."""
+    """Run only the jobs of these stages (the jobs they wait on must have completed)."""
     workers: int = 2
     corpus_episodes: int = 533
     pretrain_min: float | None = None
-    """Pretraining time budget in minutes (default: 60 for cpu, 2880 for paper)."""
+    """Pretraining time budget in minutes (default: 45 for cpu, 2880 for paper)."""
     finetune_min: float | None = None
-    """Per-model fine-tuning / scratch time budget in minutes (default: 10 for cpu, 240 for paper)."""
+    """Per-model fine-tuning / scratch time budget in minutes (default: 8 for cpu, 240 for paper)."""
     eval_episodes: int = 50
 
 
 def _budgets(cmd: ReproduceCommand) -> tuple[float, float]:
-    pre = cmd.pretrain_min if cmd.pretrain_min is not None else (60.0 if cmd.preset == "cpu" else 2880.0)
-    ft = cmd.finetune_min if cmd.finetune_min is not None else (10.0 if cmd.preset == "cpu" else 240.0)
+    pre = cmd.pretrain_min if cmd.pretrain_min is not None else (45.0 if cmd.preset == "cpu" else 2880.0)
+    ft = cmd.finetune_min if cmd.finetune_min is not None else (8.0 if cmd.preset == "cpu" else 240.0)
     return pre, ft
 
 
-class _Stages:
-    """Bookkeeping: which stages are done, and what they recorded."""
-
-    def __init__(self, root: Path) -> None:
-        self.dir = root / "stages"
-        self.dir.mkdir(parents=True, exist_ok=True)
-
-    def done(self, name: str) -> dict[str, Any] | None:
-        p = self.dir / f"{name}.json"
-        return json.loads(p.read_text()) if p.is_file() else None
-
-    def run(self, name: str, fn: Callable[[], dict[str, Any]]) -> dict[str, Any]:
-        prev = self.done(name)
-        if prev is not None:
-            print(f"[reproduce] {name}: done before ({prev.get('wall_s', '?')} s), skipping")
-            return prev
-        print(f"[reproduce] {name}: starting")
-        t0 = time.time()
-        out = fn()
-        out["wall_s"] = round(time.time() - t0, 1)
-        tmp = self.dir / f"{name}.json.tmp"
-        tmp.write_text(json.dumps(out, indent=2) + "\n")
-        tmp.replace(self.dir / f"{name}.json")
-        print(f"[reproduce] {name}: done in {out['wall_s']} s")
-        return out
+# ---- jobs (module level: they run in worker processes) --------------------------------------------------
 
 
-def _train_job(kind: str, kwargs: dict[str, Any]) -> str:
-    """Run one training in this (child) process; returns the best checkpoint's directory."""
+def _collect_job(**cfg: Any) -> dict[str, Any]:
+    from assistive_teleop.collect import CollectConfig, collect
+
+    return collect(CollectConfig(**cfg))
+
+
+def _train_job(kind: str, **kwargs: Any) -> dict[str, Any]:
     from assistive_teleop.train.command import FinetuneCommand, TrainCommand, run_finetune, run_train
 
     if kind == "finetune":
         run_finetune(FinetuneCommand(**kwargs))
     else:
         run_train(TrainCommand(**kwargs))
-    return str(Path(kwargs["out"]) / "best")
+    return {"checkpoint": str(Path(kwargs["out"]) / "best")}
 
 
-def _parallel_training(jobs: list[tuple[str, dict[str, Any]]], workers: int) -> list[str]:
-    """Run trainings ``workers`` at a time, one thread each (DESIGN.md: two single-thread runs beat one)."""
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(max(1, min(workers, len(jobs)))) as pool:
-        return pool.starmap(_train_job, jobs)
+def _eval_job(**kwargs: Any) -> dict[str, Any]:
+    from assistive_teleop.eval.command import EvalCommand, run_eval
+
+    summary = run_eval(EvalCommand(**kwargs, workers=1))
+    return {"out": str(kwargs["out"]), "tasks": summary["tasks"]}
+
+
+# ---- the graph ---------------------------------------------------------------------------------------------
+
+
+def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
+    from assistive_teleop.sim import task_class
+
+    pre_min, ft_min = _budgets(cmd)
+    data, ckpt = root / "data", root / "checkpoints"
+    corpus = data / "pretrain_pick_place_sawyer.hdf5"
+    pretrained = ckpt / "pretrained" / "best"
+    train = dict(preset=cmd.preset, time_budget_min=ft_min, threads=1)
+    jobs = [
+        Job("corpus", _collect_job, dict(
+            task="pick_place", robot="Sawyer", episodes=cmd.corpus_episodes, seed=CORPUS_SEED, out=corpus,
+            drop_failed=True, max_steps=899, summary_json=results / "collect" / "pick_place_sawyer.json",
+        )),
+        Job("pretrain", _train_job, dict(
+            kind="train", data=(corpus,), out=ckpt / "pretrained", preset=cmd.preset, time_budget_min=pre_min,
+            seed=0, threads=1,
+        ), after=("corpus",)),
+    ]  # fmt: skip
+    for task in cmd.tasks:
+        jobs.append(Job(f"demos/{task}", _collect_job, dict(
+            task=task, episodes=task_class(task).spec.finetune_demos, seed=DEMO_SEED, out=data / f"{task}.hdf5",
+            summary_json=results / "collect" / f"{task}_demos.json",
+        )))  # fmt: skip
+    for task in cmd.tasks:
+        demos = (data / f"{task}.hdf5",)
+        jobs += [
+            Job(f"train/{task}/finetuned", _train_job,
+                dict(train, kind="finetune", init=pretrained, data=demos, out=ckpt / "finetuned" / task),
+                after=("pretrain", f"demos/{task}")),
+            Job(f"train/{task}/scratch", _train_job, dict(train, kind="train", data=demos, out=ckpt / "scratch" / task),
+                after=(f"demos/{task}",)),
+        ]  # fmt: skip
+        needs = {"manual": (), "auto_scratch": (f"train/{task}/scratch",)}
+        for mode in TABLE_MODES:
+            jobs.append(Job(f"eval/{task}/{mode}", _eval_job, dict(
+                checkpoint=ckpt / "finetuned", scratch_checkpoint=ckpt / "scratch", tasks=(task,), modes=(mode,),
+                episodes=cmd.eval_episodes, seed_start=EVAL_SEED, out=root / "eval" / task / mode,
+            ), after=needs.get(mode, (f"train/{task}/finetuned",))))  # fmt: skip
+    if "nut_round" in cmd.tasks:
+        no_obj = ckpt / "no_object_loss" / "nut_round"
+        jobs += [
+            Job("ablation/train", _train_job, dict(
+                train, kind="finetune", init=pretrained, data=(data / "nut_round.hdf5",), out=no_obj,
+                object_loss=False,
+            ), after=("pretrain", "demos/nut_round")),
+            Job("ablation/eval", _eval_job, dict(
+                checkpoint=no_obj, tasks=("nut_round",), episodes=cmd.eval_episodes, seed_start=EVAL_SEED,
+                modes=("auto_pretrained",), out=results / "ablation_no_object_loss",
+            ), after=("ablation/train",)),
+        ]  # fmt: skip
+    transfer = dict(checkpoint=pretrained, tasks=("pick_place",), episodes=50, modes=("auto_pretrained",))
+    jobs += [
+        Job("transfer/train_scenes", _eval_job, dict(
+            transfer, seed_start=CORPUS_SEED, allow_seed_overlap=True, out=results / "transfer_train_scenes"
+        ), after=("pretrain",)),
+        Job("transfer/test_scenes", _eval_job, dict(
+            transfer, seed_start=EVAL_SEED, out=results / "transfer_test_scenes"), after=("pretrain",)),
+    ]  # fmt: skip
+    return jobs
+
+
+def write_table(root: Path, out: Path, meta: dict[str, Any]) -> dict[str, Any] | None:
+    """Table 1 from every ``eval/<task>/<mode>`` job completed under ``root`` (None if there is none yet)."""
+    from assistive_teleop.eval.report import read_episodes, write_report
+
+    episodes = []
+    for csv_path in sorted((root / "eval").glob("*/*/episodes.csv")):
+        if (root / "stages" / "eval" / csv_path.parent.parent.name / f"{csv_path.parent.name}.json").is_file():
+            episodes += read_episodes(csv_path)
+    if not episodes:
+        return None
+    return write_report(episodes, out, meta)
 
 
 def reproduce(cmd: ReproduceCommand) -> dict[str, Any]:
-    from assistive_teleop.collect import CollectConfig, collect
-    from assistive_teleop.eval.command import EvalCommand, run_eval
-    from assistive_teleop.sim import task_class
-
     unknown = set(cmd.stages) - set(STAGES)
     if unknown:
         raise ConfigError(f"unknown stage(s) {sorted(unknown)}; stages are {', '.join(STAGES)}")
     root = cmd.out / cmd.preset
     results = cmd.results or Path("results") / cmd.preset
+    stages = root / "stages"
+    every = _jobs(cmd, root, results)
+    jobs = [j for j in every if j.name.split("/")[0] in cmd.stages]
+    chosen = {j.name for j in jobs}
+    done = done_jobs(stages, every)
+    for job in jobs:
+        missing = [d for d in job.after if d not in chosen and d not in done]
+        if missing:
+            raise ConfigError(f"job {job.name} needs {missing}, which have not run; add their stage to --stages")
     pre_min, ft_min = _budgets(cmd)
-    st = _Stages(root)
-    data, ckpt = root / "data", root / "checkpoints"
-    summary: dict[str, Any] = {"command": shlex.join(["assistive-teleop", *sys.argv[1:]]), "preset": cmd.preset}
+    command = shlex.join(["assistive-teleop", *sys.argv[1:]])
+    meta = {
+        "checkpoint": str(root / "checkpoints" / "finetuned"),
+        "scratch_checkpoint": str(root / "checkpoints" / "scratch"),
+        "seeds": [EVAL_SEED, EVAL_SEED + 56],
+        "command": command,
+        "budgets_min": {"pretrain": pre_min, "per_model": ft_min},
+    }
 
-    if "corpus" in cmd.stages:
-        summary["corpus"] = st.run("corpus", lambda: collect(CollectConfig(
-            task="pick_place", robot="Sawyer", episodes=cmd.corpus_episodes, seed=CORPUS_SEED,
-            out=data / "pretrain_pick_place_sawyer.hdf5", workers=cmd.workers, drop_failed=True, max_steps=899,
-            summary_json=results / "collect" / "pick_place_sawyer.json",
-        )))  # fmt: skip
+    def refresh(name: str, _: dict[str, Any]) -> None:
+        if name.startswith("eval/"):
+            write_table(root, results / "table1", meta)
 
-    if "pretrain" in cmd.stages:
-
-        def pretrain() -> dict[str, Any]:
-            best = _train_job("train", dict(
-                data=(data / "pretrain_pick_place_sawyer.hdf5",), out=ckpt / "pretrained", preset=cmd.preset,
-                time_budget_min=pre_min, seed=0,
-            ))  # fmt: skip
-            return {"checkpoint": best}
-
-        summary["pretrain"] = st.run("pretrain", pretrain)
-
-    if "demos" in cmd.stages:
-
-        def demos() -> dict[str, Any]:
-            out = {}
-            for task in cmd.tasks:
-                n = task_class(task).spec.finetune_demos
-                out[task] = collect(CollectConfig(
-                    task=task, episodes=n, seed=DEMO_SEED, out=data / f"{task}.hdf5", workers=cmd.workers,
-                    summary_json=results / "collect" / f"{task}_demos.json",
-                ))  # fmt: skip
-            return out
-
-        summary["demos"] = st.run("demos", demos)
-
-    pretrained = ckpt / "pretrained" / "best"
-
-    if "finetune" in cmd.stages:
-
-        def finetune() -> dict[str, Any]:
-            out = {}
-            for task in cmd.tasks:  # per task: fine-tuned and scratch side by side, same budget
-                common = dict(data=(data / f"{task}.hdf5",), preset=cmd.preset, time_budget_min=ft_min, threads=1)
-                jobs = [
-                    ("finetune", dict(common, init=pretrained, out=ckpt / "finetuned" / task)),
-                    ("train", dict(common, out=ckpt / "scratch" / task)),
-                ]
-                out[task] = dict(zip(("finetuned", "scratch"), _parallel_training(jobs, cmd.workers), strict=True))
-            return out
-
-        summary["finetune"] = st.run("finetune", finetune)
-
-    if "ablation" in cmd.stages and "nut_round" in cmd.tasks:
-
-        def ablation() -> dict[str, Any]:
-            best = _train_job("finetune", dict(
-                init=pretrained, data=(data / "nut_round.hdf5",), out=ckpt / "no_object_loss" / "nut_round",
-                preset=cmd.preset, time_budget_min=ft_min, object_loss=False,
-            ))  # fmt: skip
-            res = run_eval(EvalCommand(
-                checkpoint=Path(best).parent.parent, tasks=("nut_round",), episodes=cmd.eval_episodes,
-                seed_start=EVAL_SEED, modes=("auto_pretrained",), workers=cmd.workers,
-                out=results / "ablation_no_object_loss",
-            ))  # fmt: skip
-            return {"checkpoint": best, "success_rate": res["tasks"]["nut_round"]["auto_pretrained"]["success_rate"]}
-
-        summary["ablation"] = st.run("ablation", ablation)
-
-    if "eval" in cmd.stages:
-        summary["eval"] = st.run("eval", lambda: run_eval(EvalCommand(
-            checkpoint=ckpt / "finetuned", scratch_checkpoint=ckpt / "scratch", tasks=cmd.tasks,
-            episodes=cmd.eval_episodes, seed_start=EVAL_SEED, workers=cmd.workers, out=results / "table1",
-        )))  # fmt: skip
-
-    if "transfer" in cmd.stages:
-
-        def transfer() -> dict[str, Any]:
-            common = dict(checkpoint=pretrained, tasks=("pick_place",), episodes=50, modes=("auto_pretrained",),
-                          workers=cmd.workers)  # fmt: skip
-            train_scenes = run_eval(EvalCommand(**common, seed_start=CORPUS_SEED, allow_seed_overlap=True,  # type: ignore[arg-type]
-                                                out=results / "transfer_train_scenes"))  # fmt: skip
-            test_scenes = run_eval(EvalCommand(**common, seed_start=EVAL_SEED, out=results / "transfer_test_scenes"))  # type: ignore[arg-type]
-            return {
-                "train_scenes": train_scenes["tasks"]["pick_place"]["auto_pretrained"]["success_rate"],
-                "test_scenes": test_scenes["tasks"]["pick_place"]["auto_pretrained"]["success_rate"],
-            }
-
-        summary["transfer"] = st.run("transfer", transfer)
-
+    out = run_graph(jobs, stages, workers=cmd.workers, on_done=refresh)
+    summary: dict[str, Any] = {"command": command, "preset": cmd.preset, "jobs": {**done, **out}}
+    table = write_table(root, results / "table1", meta)
+    if table is not None:
+        summary["table1"] = {"tasks": table["tasks"], "average": table["average"]}
     results.mkdir(parents=True, exist_ok=True)
     (results / "reproduce.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     return summary

@@ -12,7 +12,7 @@ import numpy as np
 
 from assistive_teleop.eval.harness import MODES, EpisodeResult
 
-__all__ = ["PAPER_TABLE1", "aggregate", "write_report"]
+__all__ = ["PAPER_TABLE1", "aggregate", "read_episodes", "write_report"]
 
 # Paper Table 1, per task: success rates (manual, auto_scratch, auto_pretrained, assistive) and manual
 # demonstration times in seconds (manual, assistive); auto modes take 0 s. NaN: not reported.
@@ -143,6 +143,25 @@ def write_report(results: Sequence[EpisodeResult], out: Path, meta: dict[str, An
     (out / "table.md").write_text(table_markdown(summary))
     _plot(summary, out / "success.png")
     return summary
+
+
+def read_episodes(path: Path) -> list[EpisodeResult]:
+    """The episodes of an ``episodes.csv`` written by ``write_report`` (to merge reports of separate runs)."""
+    from assistive_teleop.errors import DatasetError
+
+    fields = EpisodeResult.__dataclass_fields__
+    parse = {"int": int, "float": float, "str": str, "bool": lambda v: {"True": True, "False": False}[v]}
+    out = []
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames is None or set(reader.fieldnames) != set(fields):
+            raise DatasetError(f"{path} is not an episodes.csv of this version (columns {reader.fieldnames})")
+        for i, row in enumerate(reader):
+            try:
+                out.append(EpisodeResult(**{k: parse[str(fields[k].type)](row[k]) for k in fields}))  # type: ignore[operator]
+            except (KeyError, ValueError) as e:
+                raise DatasetError(f"{path} row {i + 2}: cannot read {e}") from e
+    return out
 
 
 def _plot(summary: dict[str, Any], path: Path) -> None:

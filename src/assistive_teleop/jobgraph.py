@@ -1,0 +1,153 @@
+"""Run a graph of long jobs on a fixed number of single-thread worker processes, resumably.
+
+``reproduce`` is a few dozen jobs (collect, train, evaluate) with dependencies between them. Running its stages
+one after another leaves a core idle whenever a stage is a single training; here every job gets one core and
+the next job whose inputs exist starts as soon as a core frees up (on two cores a 1-thread training loses only
+~17% against 2 threads, benchmarks/results/train_cpu.json, so packing jobs wins).
+
+A job that completed writes ``DIR/<name>.json`` with what it returned; a later run skips it. A job killed half
+way is simply run again: the jobs are themselves resumable (collection skips stored seeds, training resumes from
+its last checkpoint). Each job's output goes to ``DIR/logs/<name>.log``. A failed job fails the jobs that need
+it; independent ones still run, and the run raises at the end naming every failure.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import sys
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from assistive_teleop.errors import AssistiveTeleopError, ConfigError
+
+__all__ = ["Job", "JobFailed", "run_graph"]
+
+
+class JobFailed(AssistiveTeleopError):
+    """One or more jobs of a graph failed (their logs say why)."""
+
+
+@dataclass(frozen=True)
+class Job:
+    """``fn(**kwargs)`` once ``after`` are done; ``fn`` must be a module-level function returning a JSON dict."""
+
+    name: str  # also its marker and log file name; "/" makes sub-folders ("train/stack")
+    fn: Callable[..., dict[str, Any]]
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    after: tuple[str, ...] = ()
+
+
+def _init_worker() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _run_logged(fn: Callable[..., dict[str, Any]], kwargs: dict[str, Any], log: str) -> dict[str, Any]:
+    """In the worker: run one job with its stdout and stderr going to its log file."""
+    Path(log).parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "a", buffering=1) as f:
+        old = sys.stdout, sys.stderr
+        sys.stdout = sys.stderr = f
+        try:
+            print(f"=== start {time.strftime('%Y-%m-%d %H:%M:%S')}")
+            out = fn(**kwargs)
+            print(f"=== done {time.strftime('%Y-%m-%d %H:%M:%S')}")
+            return out
+        except BaseException:
+            traceback.print_exc(file=f)
+            raise
+        finally:
+            sys.stdout, sys.stderr = old
+
+
+def _marker(root: Path, name: str) -> Path:
+    return root / f"{name}.json"
+
+
+def done_jobs(root: Path, jobs: Sequence[Job]) -> dict[str, dict[str, Any]]:
+    """What each already completed job of ``jobs`` returned."""
+    out = {}
+    for job in jobs:
+        p = _marker(root, job.name)
+        if p.is_file():
+            out[job.name] = json.loads(p.read_text())
+    return out
+
+
+def run_graph(
+    jobs: Sequence[Job],
+    root: Path,
+    workers: int = 2,
+    on_done: Callable[[str, dict[str, Any]], None] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Run ``jobs`` (in list order of priority among those ready) on ``workers`` processes; returns each result.
+
+    ``on_done(name, result)`` runs in this process after each job completes (e.g. to refresh a report).
+    """
+    names = [j.name for j in jobs]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"job names must be unique: {sorted(n for n in names if names.count(n) > 1)}")
+    for job in jobs:
+        missing = [d for d in job.after if d not in names]
+        if missing:
+            raise ConfigError(f"job {job.name!r} waits on unknown job(s) {missing}")
+    root.mkdir(parents=True, exist_ok=True)
+    results = done_jobs(root, jobs)
+    for name in results:
+        print(f"[jobs] {name}: done before, skipping", flush=True)
+    failed: dict[str, str] = {}
+    pending = [j for j in jobs if j.name not in results]
+    running: dict[Future[dict[str, Any]], tuple[Job, float]] = {}
+    ctx = mp.get_context("spawn")  # a clean interpreter per worker: no inherited simulator, threads or locks
+    with ProcessPoolExecutor(max(1, workers), mp_context=ctx, initializer=_init_worker) as pool:
+        while pending or running:
+            changed = True
+            while changed:  # fail what can no longer run (transitively)
+                changed = False
+                for job in list(pending):
+                    if any(d in failed for d in job.after):
+                        failed[job.name] = f"needs failed job(s) {[d for d in job.after if d in failed]}"
+                        pending.remove(job)
+                        changed = True
+                        print(f"[jobs] {job.name}: skipped, {failed[job.name]}", flush=True)
+            for job in list(pending):  # start what can, in priority order
+                if len(running) < workers and all(d in results for d in job.after):
+                    log = str(root / "logs" / f"{job.name}.log")
+                    running[pool.submit(_run_logged, job.fn, job.kwargs, log)] = (job, time.time())
+                    pending.remove(job)
+                    print(f"[jobs] {job.name}: started (log {log})", flush=True)
+            if not running:
+                if pending:
+                    raise ConfigError(f"jobs {[j.name for j in pending]} wait on each other (a cycle)")
+                break
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                job, t0 = running.pop(fut)
+                wall = round(time.time() - t0, 1)
+                try:
+                    out = dict(fut.result())
+                except Exception as e:  # the job's traceback is in its log
+                    failed[job.name] = f"{type(e).__name__}: {e}"
+                    print(f"[jobs] {job.name}: FAILED after {wall} s: {failed[job.name]}", flush=True)
+                    continue
+                out["wall_s"] = wall
+                marker = _marker(root, job.name)
+                marker.parent.mkdir(parents=True, exist_ok=True)
+                tmp = marker.with_suffix(".json.tmp")
+                tmp.write_text(json.dumps(out, indent=2, default=str) + "\n")
+                tmp.replace(marker)
+                results[job.name] = out
+                print(f"[jobs] {job.name}: done in {wall} s ({len(results)}/{len(jobs)})", flush=True)
+                if on_done is not None:
+                    on_done(job.name, out)
+    if failed:
+        lines = "\n".join(f"  {n}: {why}" for n, why in failed.items())
+        raise JobFailed(f"{len(failed)} job(s) failed (logs under {root / 'logs'}):\n{lines}")
+    return results
