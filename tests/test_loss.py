@@ -123,3 +123,27 @@ def test_gripper_weight_scales_bce_and_must_be_nonnegative() -> None:
     assert torch.allclose(l2 - l0, 2 * (l1 - l0))
     with pytest.raises(ConfigError, match="gripper_weight"):
         LossConfig(gripper_weight=-1.0)
+
+
+def test_a_float_mask_weighs_steps_and_zero_weight_steps_do_not_count() -> None:
+    b = _batch()
+    rng = torch.Generator().manual_seed(0)
+    pred_s = b["state"] + 0.05 * torch.randn(b["state"].shape, generator=rng)
+    pred_a = b["action"] + 0.05 * torch.randn(b["action"].shape, generator=rng)
+    weight = b["loss_mask"].float()
+    weight[:, 6:8] = 0.0  # e.g. robot steps before a take-over
+    only_4_5 = dict(b, loss_mask=weight > 0)
+    assert torch.allclose(
+        _loss(pred_s, pred_a, dict(b, loss_mask=weight), LossConfig()), _loss(pred_s, pred_a, only_4_5, LossConfig())
+    )
+    # Weight 2 on a step counts it twice: the same as that step appearing in two windows.
+    weight2 = b["loss_mask"].float()
+    weight2[:, 4] = 2.0
+    twice = dict(b, loss_mask=torch.cat([b["loss_mask"], b["loss_mask"]]))
+    twice["loss_mask"][2:] = False
+    twice["loss_mask"][2:, 4] = True
+    for k in ("state", "action", "object_mask", "extents"):
+        twice[k] = torch.cat([b[k], b[k]])
+    got = _loss(pred_s, pred_a, dict(b, loss_mask=weight2), LossConfig())
+    want = _loss(torch.cat([pred_s, pred_s]), torch.cat([pred_a, pred_a]), twice, LossConfig())
+    assert torch.allclose(got, want, atol=1e-6)

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from assistive_teleop import geometry, spec
 from assistive_teleop.data.windows import (
+    StepWeights,
     WindowSampler,
     episode_travel,
     from_window_frame,
+    step_weights,
     to_window_frame,
     window_statistics,
 )
@@ -86,3 +90,35 @@ def test_statistics_are_finite_positive_and_ignore_empty_slots() -> None:
     np.testing.assert_array_equal(st["state_mean"][empty], 0.0)
     np.testing.assert_array_equal(st["state_std"][empty], 1.0)
     assert st["state_std"][0] > 0.01  # the EE moves in the window frame
+
+
+def test_step_weights_drop_the_robot_steps_before_each_take_over_and_weigh_up_the_human_ones() -> None:
+    R, H, D = spec.ActionMode.ROBOT, spec.ActionMode.HUMAN, spec.ActionMode.DEMO
+    cfg = StepWeights(human=3.0, pre_intervention_s=0.5, control_hz=20.0)  # 10 steps
+    mode = np.array([R] * 30 + [H] * 10 + [R] * 4 + [H] * 5 + [R] * 20, dtype=np.int8)
+    w = step_weights(mode, cfg)
+    np.testing.assert_array_equal(w[:20], 1.0)
+    np.testing.assert_array_equal(w[20:30], 0.0)  # the 10 steps before the first take-over
+    np.testing.assert_array_equal(w[30:40], 3.0)
+    np.testing.assert_array_equal(w[40:44], 0.0)  # a short robot stretch: only it, not the human steps before
+    np.testing.assert_array_equal(w[44:49], 3.0)
+    np.testing.assert_array_equal(w[49:], 1.0)  # handed back and finished: kept
+    np.testing.assert_array_equal(step_weights(np.full(50, D, np.int8), cfg), 1.0)
+    with pytest.raises(ConfigError):
+        StepWeights(human=-1.0)
+
+
+def test_sampled_windows_carry_the_step_weights() -> None:
+    ep = synthetic_episode(2)
+    n = len(ep)
+    mode = np.full(n, spec.ActionMode.ROBOT, np.int8)
+    mode[n // 2 :] = spec.ActionMode.HUMAN
+    ep = dataclasses.replace(ep, action_mode=mode)
+    cfg = StepWeights(human=2.0, pre_intervention_s=1.0)
+    b = WindowSampler([ep], n + 10, (1, 5), RES, NTOK, cfg).make(np.array([0]), np.array([0]), np.array([3]))
+    np.testing.assert_array_equal(b.weight[0, :n], step_weights(mode, cfg))
+    assert np.all(b.weight[0, n:] == 0)  # padding
+    assert np.all(b.loss_weight[0, :3] == 0)  # observed past
+    assert np.all(b.loss_weight[0, n // 2 - 20 : n // 2] == 0) and np.all(b.loss_weight[0, n // 2 : n] == 2.0)
+    plain = WindowSampler([ep], n + 10, (1, 5), RES, NTOK, None).make(np.array([0]), np.array([0]), np.array([3]))
+    np.testing.assert_array_equal(plain.loss_weight, plain.loss_mask.astype(np.float32))

@@ -9,8 +9,9 @@ T_p - 1 (the last observed one), which is defined the same way in training and a
   their own step) are unchanged.
 
 Episodes shorter than T_s are padded at the end; ``valid`` marks the real steps so that padding never
-counts in the loss. Position tokens quantise the cumulative corner distance of the end-effector box counted
-from the episode's first step (``geometry.position_tokens``).
+counts in the loss; ``weight`` scales each step's loss by who controlled it (``StepWeights``, after Sirius).
+Position tokens quantise the cumulative corner distance of the end-effector box counted from the episode's
+first step (``geometry.position_tokens``).
 """
 
 from __future__ import annotations
@@ -26,10 +27,12 @@ from assistive_teleop.data.episode import Episode
 from assistive_teleop.errors import ConfigError, DatasetError
 
 __all__ = [
+    "StepWeights",
     "WindowBatch",
     "WindowSampler",
     "episode_travel",
     "from_window_frame",
+    "step_weights",
     "to_window_frame",
     "window_statistics",
 ]
@@ -40,6 +43,41 @@ F64 = NDArray[np.float64]
 def episode_travel(ee_poses: NDArray[np.floating], start: float = 0.0) -> F64:
     """Cumulative corner distance n_t (metres, before quantisation) of the end-effector box, (T,)."""
     return geometry.cumulative_corner_distance(ee_poses, spec.EE_BOX_EXTENTS, start=start)
+
+
+@dataclass(frozen=True)
+class StepWeights:
+    """Loss weight of each step by who controlled it (Sirius, Liu et al. 2022, for assisted episodes).
+
+    Demonstration steps (``ActionMode.DEMO``) and the robot's own steps weigh 1. Human interventions weigh
+    ``human``: they are the corrections the model lacked. The last ``pre_intervention_s`` seconds of robot
+    control before each take-over weigh 0: that is the behaviour the person stepped in to stop (a grasp
+    heading for the wrong place, a stall). The simulated operator takes over after at most 8 s without
+    progress, hence 10 s by default. Pure demonstrations are unaffected.
+    """
+
+    human: float = 2.0
+    pre_intervention_s: float = 10.0
+    control_hz: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.human < 0 or self.pre_intervention_s < 0 or self.control_hz <= 0:
+            raise ConfigError(f"StepWeights must be non-negative (control_hz positive), got {self}")
+
+
+def step_weights(action_mode: NDArray[np.integer], cfg: StepWeights) -> NDArray[np.float32]:
+    """Per-step loss weights (T,) of one episode from its ``action_mode`` (see ``StepWeights``)."""
+    mode = np.asarray(action_mode)
+    w = np.ones(mode.shape, dtype=np.float32)
+    w[mode == spec.ActionMode.HUMAN] = cfg.human
+    pre = round(cfg.pre_intervention_s * cfg.control_hz)
+    takeovers = np.flatnonzero((mode[1:] == spec.ActionMode.HUMAN) & (mode[:-1] == spec.ActionMode.ROBOT)) + 1
+    for t in takeovers:
+        lo = t
+        while lo > 0 and t - lo < pre and mode[lo - 1] == spec.ActionMode.ROBOT:
+            lo -= 1
+        w[lo:t] = 0.0
+    return w
 
 
 def to_window_frame(
@@ -79,11 +117,17 @@ class WindowBatch:
     extents: NDArray[np.float32]  # (B, NUM_SLOTS, 3) object box sizes
     reference: NDArray[np.float64]  # (B, 7) world pose of the window frame (EE at T_p - 1)
     past_len: NDArray[np.int64]  # (B,) T_p
+    weight: NDArray[np.float32]  # (B, T) per-step loss weight (StepWeights), 0 on padding
 
     @property
     def loss_mask(self) -> NDArray[np.bool_]:
         """(B, T) the steps the loss covers: future (t >= T_p) and real."""
         return self.valid & ~self.observed
+
+    @property
+    def loss_weight(self) -> NDArray[np.float32]:
+        """(B, T) ``loss_mask`` times each step's weight: what the loss averages with."""
+        return (self.loss_mask * self.weight).astype(np.float32)
 
     def __len__(self) -> int:
         return int(self.state.shape[0])
@@ -98,6 +142,7 @@ class WindowSampler:
         past_range: (min, max) of T_p, sampled uniformly (inclusive) and capped so that at least one real
             future step remains. The paper uses (1, 350) with T_s = 400.
         token_resolution, num_tokens: the position-token quantisation (``ModelConfig``).
+        weights: per-step loss weights by who controlled (default ``StepWeights()``; None: all 1).
     """
 
     def __init__(
@@ -107,6 +152,7 @@ class WindowSampler:
         past_range: tuple[int, int],
         token_resolution: float,
         num_tokens: int,
+        weights: StepWeights | None = StepWeights(),
     ) -> None:
         lo, hi = past_range
         if window < 2:
@@ -127,6 +173,12 @@ class WindowSampler:
         self._travel = np.concatenate([episode_travel(ep.state_vec[:, spec.STATE_EE_POSE]) for ep in usable])
         self._objmask = np.concatenate([ep.object_mask for ep in usable]).astype(bool)
         self._extents = np.stack([ep.entity_extents for ep in usable]).astype(np.float32)  # (E, J, 3)
+        self._weight = np.concatenate(
+            [
+                np.ones(len(ep), np.float32) if weights is None else step_weights(ep.action_mode, weights)
+                for ep in usable
+            ]
+        )
 
     @property
     def num_episodes(self) -> int:
@@ -165,6 +217,7 @@ class WindowSampler:
             extents=self._extents[ep],
             reference=ref,
             past_len=past.astype(np.int64),
+            weight=np.where(valid, self._weight[idx], 0.0).astype(np.float32),
         )
 
 

@@ -45,6 +45,10 @@ class TrainCommand:
     """torch CPU threads (default: torch's choice)."""
     object_loss: bool = True
     """Train on the object-pose corner loss too (--no-object-loss: the paper's ablation)."""
+    human_weight: float = 2.0
+    """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
+    pre_intervention_s: float = 10.0
+    """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,10 @@ class FinetuneCommand:
     threads: int | None = None
     object_loss: bool = True
     """Train on the object-pose corner loss too (--no-object-loss: the paper's ablation)."""
+    human_weight: float = 2.0
+    """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
+    pre_intervention_s: float = 10.0
+    """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
 
 
 def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]]:
@@ -106,6 +114,7 @@ def _command_line(cmd: TrainCommand | FinetuneCommand, name: str) -> str:
 def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
     import torch
 
+    from assistive_teleop.data.windows import StepWeights
     from assistive_teleop.train.checkpoint import file_sha256
     from assistive_teleop.train.loop import train
     from assistive_teleop.train.presets import finetune_preset, get_preset
@@ -119,6 +128,8 @@ def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
         preset = finetune_preset(preset)
     if not cmd.object_loss:
         preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, object_loss=False))
+    weights = StepWeights(human=cmd.human_weight, pre_intervention_s=cmd.pre_intervention_s)
+    preset = dataclasses.replace(preset, step_weights=weights)
     train_eps, valid_eps = load_episodes(cmd.data)
     record = {
         "command": _command_line(cmd, "finetune" if finetune else "train"),

@@ -76,7 +76,7 @@ def batch_to_torch(b: WindowBatch, device: torch.device) -> dict[str, torch.Tens
         "action": torch.from_numpy(b.action).to(device),  # (B, T, 8)
         "tokens": torch.from_numpy(b.tokens).to(device),  # (B, T)
         "observed": torch.from_numpy(b.observed).to(device),  # (B, T)
-        "loss_mask": torch.from_numpy(b.loss_mask).to(device),  # (B, T)
+        "loss_mask": torch.from_numpy(b.loss_weight).to(device),  # (B, T) float: mask x step weight
         "object_mask": torch.from_numpy(b.object_mask).to(device),  # (B, T, J)
         "extents": torch.from_numpy(b.extents).to(device),  # (B, J, 3)
     }
@@ -142,8 +142,9 @@ def _any_rank(flag: bool, world: int, device: torch.device) -> bool:
 def _fixed_windows(episodes: Sequence[Episode], preset: TrainPreset, n: int, seed: int) -> list[WindowBatch]:
     cfg = preset.model
     sampler = WindowSampler(
-        episodes, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens
-    )
+        episodes, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
+        preset.step_weights,
+    )  # fmt: skip
     rng = np.random.default_rng(seed)
     size = min(64, n)
     return [sampler.sample(min(size, n - i), rng) for i in range(0, n, size)]
@@ -210,8 +211,9 @@ def train(
     cfg = model.cfg
     model.to(device).train()
     sampler = WindowSampler(
-        train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens
-    )
+        train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
+        preset.step_weights,
+    )  # fmt: skip
     valid_batches = _fixed_windows(valid_eps, preset, preset.eval_windows, seed=12345)
     opt = torch.optim.AdamW(
         model.parameters(), lr=preset.schedule.lr(0), weight_decay=preset.weight_decay, betas=(0.9, 0.95)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
+from assistive_teleop.data.windows import StepWeights
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.model.config import ModelConfig
 from assistive_teleop.model.loss import LossConfig
@@ -54,6 +55,8 @@ class TrainPreset:
     # total loss at step 200 with 67 mm error, 55 mm at step 400).
     select_metric: str = "ee_ade"
     bf16: bool = True  # bf16 autocast where the CPU supports it
+    # Per-step loss weights by who controlled (assisted episodes); demonstrations all weigh 1.
+    step_weights: StepWeights = field(default_factory=StepWeights)
 
     def __post_init__(self) -> None:
         metrics = ("ee_ade", "loss", "ee", "target", "objects", "gripper", "cmd")
