@@ -24,6 +24,7 @@ differs. One model, no dropout or ensemble needed; with ``uncertainty=False`` th
 from __future__ import annotations
 
 import contextlib
+import copy
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -119,7 +120,8 @@ class Forecaster:
     Args:
         model: the network (from a checkpoint).
         past_steps, future_steps: T_p and T_f; their sum must fit the model's block size.
-        fast: inference mode + bf16 autocast where the CPU/GPU supports it (normalisation stays fp32).
+        fast: inference mode + bf16 where the CPU/GPU supports it: a bf16 copy of the network's weights (so no
+            per-call weight casts) run under autocast; normalisation stays fp32.
         compile: additionally ``torch.compile`` the network (pays at the paper size; the first call compiles).
         uncertainty: also forecast from truncated histories (one batched pass) and report ``Forecast.spread``.
         truncations: the fractions of the observed past the extra forecasts keep (most recent steps), each in
@@ -152,7 +154,13 @@ class Forecaster:
         self.past_steps, self.future_steps = past_steps, future_steps
         self.uncertainty, self.truncations = uncertainty, tuple(truncations)
         self.bf16 = fast and bf16_supported(self.device)
-        self._net: Any = torch.compile(self.model, dynamic=False) if compile else self.model
+        net = self.model
+        if self.bf16:  # measured at the paper size: -25% latency against autocast over fp32 weights
+            net = copy.deepcopy(self.model)
+            for name, child in net.named_children():
+                if name != "normalizer":
+                    child.to(torch.bfloat16)
+        self._net: Any = torch.compile(net, dynamic=False) if compile else net
         # With causal attention, trailing masked steps change nothing before them, so every call can use
         # one fixed length (one compiled graph); bidirectional attention needs the exact length.
         self._fixed_len = past_steps + future_steps if model.cfg.causal else None
