@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,7 +15,7 @@ import torch.distributed as dist
 import torch.multiprocessing as mp
 from safetensors.torch import load_file, save_file
 
-from assistive_teleop.errors import CheckpointError
+from assistive_teleop.errors import CheckpointError, ConfigError
 from assistive_teleop.model import ForecastTransformer, Normalizer
 from assistive_teleop.train.checkpoint import load_checkpoint, save_checkpoint
 from assistive_teleop.train.loop import train
@@ -102,6 +103,14 @@ def test_resume_after_interruption_matches_an_uninterrupted_run(tmp_path: Path) 
 def test_time_budget_stops_training(tmp_path: Path) -> None:
     r = train(TINY, TRAIN, VALID, tmp_path / "run", steps=100_000, time_budget_s=1.0, progress=False)
     assert r.stopped_by == "time budget" and r.steps < 100_000
+    # Counted in CPU seconds of this process (equal compute for jobs sharing a machine): also stops.
+    t0 = time.process_time()
+    r = train(
+        TINY, TRAIN, VALID, tmp_path / "cpu", steps=100_000, time_budget_s=1.0, budget_clock="cpu", progress=False
+    )
+    assert r.stopped_by == "time budget" and time.process_time() - t0 >= 1.0
+    with pytest.raises(ConfigError, match="budget_clock"):
+        train(TINY, TRAIN, VALID, tmp_path / "x", steps=10, time_budget_s=1.0, budget_clock="gpu", progress=False)  # type: ignore[arg-type]
     assert (tmp_path / "run" / "best" / "model.safetensors").is_file()
 
 

@@ -108,7 +108,8 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
     data, ckpt = root / "data", root / "checkpoints"
     corpus = data / "pretrain_pick_place_sawyer.hdf5"
     pretrained = ckpt / "pretrained" / "best"
-    train = dict(preset=cmd.preset, time_budget_min=ft_min, threads=1)
+    # Budgets count CPU time: jobs share the machine, and scratch and fine-tuned models must get equal compute.
+    train = dict(preset=cmd.preset, time_budget_min=ft_min, threads=1, budget_clock="cpu")
     jobs = [
         Job("corpus", _collect_job, dict(
             task="pick_place", robot="Sawyer", episodes=cmd.corpus_episodes, seed=CORPUS_SEED, out=corpus,
@@ -116,7 +117,7 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
         )),
         Job("pretrain", _train_job, dict(
             kind="train", data=(corpus,), out=ckpt / "pretrained", preset=cmd.preset, time_budget_min=pre_min,
-            seed=0, threads=1,
+            seed=0, threads=1, budget_clock="cpu",
         ), after=("corpus",)),
     ]  # fmt: skip
     for task in cmd.tasks:

@@ -40,6 +40,9 @@ class TrainCommand:
     """Optimiser steps (default: the preset's)."""
     time_budget_min: float | None = None
     """Stop after this many minutes of training (the paper compares scratch and pretrained at equal time)."""
+    budget_clock: Literal["wall", "cpu"] = "wall"
+    """What the time budget counts: wall-clock time, or this process's CPU time (equal compute for runs
+    that share a loaded machine, as ``reproduce`` does)."""
     seed: int = 0
     threads: int | None = None
     """torch CPU threads (default: torch's choice)."""
@@ -62,6 +65,7 @@ class FinetuneCommand:
     preset: Literal["cpu", "paper"] = "cpu"
     steps: int | None = None
     time_budget_min: float | None = None
+    budget_clock: Literal["wall", "cpu"] = "wall"
     seed: int = 0
     threads: int | None = None
     object_loss: bool = True
@@ -142,7 +146,7 @@ def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
     budget = None if cmd.time_budget_min is None else 60.0 * cmd.time_budget_min
     result = train(
         preset, train_eps, valid_eps, cmd.out, init=cmd.init, steps=cmd.steps, time_budget_s=budget,
-        seed=cmd.seed, record=record,
+        budget_clock=cmd.budget_clock, seed=cmd.seed, record=record,
     )  # fmt: skip
     v = result.best_valid
     print(

@@ -20,7 +20,7 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -176,6 +176,7 @@ def train(
     init: str | Path | None = None,
     steps: int | None = None,
     time_budget_s: float | None = None,
+    budget_clock: Literal["wall", "cpu"] = "wall",
     seed: int = 0,
     record: dict[str, Any] | None = None,
     progress: bool = True,
@@ -193,6 +194,10 @@ def train(
         raise ConfigError(f"steps must be positive, got {max_steps}")
     if time_budget_s is not None and time_budget_s <= 0:
         raise ConfigError(f"time budget must be positive, got {time_budget_s} s")
+    if budget_clock not in ("wall", "cpu"):
+        raise ConfigError(f"budget_clock must be 'wall' or 'cpu', got {budget_clock!r}")
+    # "cpu": this process's CPU seconds, so that runs sharing a loaded machine get equal compute.
+    clock = time.process_time if budget_clock == "cpu" else time.monotonic
 
     torch.manual_seed(seed)
     if init is not None:
@@ -248,7 +253,7 @@ def train(
             "best_step": best_step,
             "world_size": world,
             "bf16": bf16,
-            "elapsed_s": round(elapsed_before + time.monotonic() - t0, 1),
+            "elapsed_s": round(elapsed_before + clock() - t0, 1),
             "final_losses": {"train": final_loss, **{f"valid_{k}": v for k, v in best_valid.items()}},
             "train_episodes": len(train_eps),
             "valid_episodes": len(valid_eps),
@@ -265,7 +270,7 @@ def train(
     def save_last(final_loss: float) -> None:
         rng_states = gather_rng()
         if rank == 0:
-            state: dict[str, Any] = {"step": step, "elapsed_s": elapsed_before + time.monotonic() - t0, "best": best}
+            state: dict[str, Any] = {"step": step, "elapsed_s": elapsed_before + clock() - t0, "best": best}
             state |= {"best_step": best_step, "bad_evals": bad_evals, "best_valid": best_valid}
             state |= {"history": history, "rng": rng_states}
             rec = training_record(final_loss)
@@ -276,7 +281,7 @@ def train(
         from torch.utils.tensorboard import SummaryWriter
 
         writer = SummaryWriter(str(out / "tb"))
-    t0 = time.monotonic()
+    t0 = clock()
     ema = math.nan
     stopped_by = "steps"
     bar: Iterator[int] | tqdm[int] = range(step, max_steps)
@@ -321,7 +326,7 @@ def train(
                 bad_evals += 1
                 if preset.patience and bad_evals >= preset.patience:
                     stop, stopped_by = True, "early stopping"
-        over_time = time_budget_s is not None and elapsed_before + time.monotonic() - t0 >= time_budget_s
+        over_time = time_budget_s is not None and elapsed_before + clock() - t0 >= time_budget_s
         if _any_rank(over_time, world, device) and not stop:
             stop, stopped_by = True, "time budget"
         if stop or done % preset.checkpoint_every == 0 or done == max_steps:
@@ -345,7 +350,7 @@ def train(
         best_step=best_step,
         best_valid=best_valid,
         final_train_loss=ema,
-        elapsed_s=elapsed_before + time.monotonic() - t0,
+        elapsed_s=elapsed_before + clock() - t0,
         stopped_by=stopped_by,
         history=history,
         model=model,
