@@ -184,3 +184,25 @@ def test_best_checkpoint_metric_must_be_a_validation_metric():
     assert CPU.select_metric == "ee_ade"
     with pytest.raises(ConfigError, match="select_metric 'accuracy' is not one of"):
         dataclasses.replace(CPU, select_metric="accuracy")
+
+
+@pytest.mark.slow
+def test_the_train_command_runs_under_torchrun_with_two_gloo_processes(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from assistive_teleop.data.store import EpisodeStore
+
+    store = tmp_path / "demos.hdf5"
+    with EpisodeStore.open(store, "a") as st:
+        for ep in synthetic_episodes(11, seed=7):
+            st.append(ep)
+    bin_dir = Path(sys.executable).parent
+    out = tmp_path / "run"
+    launcher = [str(bin_dir / "torchrun"), "--standalone", "--nproc-per-node", "2"]
+    train_cmd = ["train", "--preset", "cpu", "--data", str(store), "--out", str(out), "--steps", "3", "--threads", "1"]
+    cmd = [*launcher, str(bin_dir / "assistive-teleop"), *train_cmd]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rec = json.loads((out / "best" / "config.json").read_text())["training"]
+    assert rec["world_size"] == 2 and rec["steps"] == 3
