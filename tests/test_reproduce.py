@@ -12,7 +12,7 @@ from assistive_teleop.errors import ConfigError, DatasetError
 from assistive_teleop.eval.harness import EpisodeResult
 from assistive_teleop.eval.report import read_episodes, write_report
 from assistive_teleop.jobgraph import Job, JobFailed, run_graph
-from assistive_teleop.reproduce import EVAL_SEED, ReproduceCommand, _jobs, reproduce, write_table
+from assistive_teleop.reproduce import EVAL_SEED, ReproduceCommand, _jobs, _ship_job, reproduce, write_table
 
 # Job functions run in spawned worker processes, so they live at module level and leave traces in files.
 
@@ -94,6 +94,11 @@ def test_the_paper_graph(tmp_path: Path) -> None:
     assert jobs["eval/stack/auto_scratch"].after == ("train/stack/scratch",)
     assert jobs["eval/stack/assistive"].after == ("train/stack/finetuned",)
     assert jobs["ablation/train"].kwargs["object_loss"] is False
+    assert set(jobs["ship/stack"].after) == {
+        f"eval/stack/{m}" for m in ("manual", "auto_scratch", "auto_pretrained", "assistive")
+    }
+    assert jobs["ship/stack"].kwargs["dest"] == Path("checkpoints") / "cpu" / "stack"
+    assert all(j.kwargs.get("budget_clock") == "cpu" for n, j in jobs.items() if n.startswith(("train/", "pretrain")))
     demo_seeds = max(j.kwargs["seed"] + j.kwargs["episodes"] for n, j in jobs.items() if n.startswith("demos/"))
     assert demo_seeds < EVAL_SEED
     assert [n for n in jobs if n.startswith("demos/")] == [f"demos/{t}" for t in ReproduceCommand().tasks]
@@ -147,3 +152,17 @@ def test_episodes_csv_round_trips_and_foreign_files_are_refused(tmp_path: Path) 
     (tmp_path / "bad.csv").write_text(bad)
     with pytest.raises(DatasetError, match=r"row 2"):
         read_episodes(tmp_path / "bad.csv")
+
+
+def test_shipping_copies_the_checkpoint_and_writes_its_card(tmp_path: Path, tiny_checkpoint: Path) -> None:
+    from assistive_teleop.forecast import Forecaster
+
+    dest = tmp_path / "checkpoints" / "cpu" / "stack"
+    dest.mkdir(parents=True)
+    (dest / "stale.txt").write_text("from an older model")
+    write_report([_ep("stack", "assistive", 3, True)], tmp_path / "table1", {"command": "assistive-teleop eval x"})
+    out = _ship_job(tiny_checkpoint, dest, (tmp_path / "table1" / "results.json", tmp_path / "missing.json"), "n")
+    card = (dest / "MODEL_CARD.md").read_text()
+    assert out["checkpoint"] == str(dest) and "assistive-teleop eval x" in card and "| A. Block stacking |" in card
+    assert not (dest / "stale.txt").exists() and not dest.with_name("stack.tmp").exists()
+    Forecaster.load(dest)  # a complete checkpoint

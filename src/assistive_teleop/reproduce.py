@@ -14,6 +14,8 @@ The paper is a graph of jobs (``jobgraph``), each on one core, started as soon a
 - ``ablation/...``           task B fine-tuned without the object loss (paper: 0.70 -> 0.58)
 - ``transfer/...``           the pretrained model on pick-and-place with the tasks' robot (Panda): 50 of the
                              corpus's (training) scenes and 50 unseen ones
+- ``ship/<task>``            the task's fine-tuned model copied to ``checkpoints/<preset>/<task>`` (what
+                             ``teleop --task <task>`` loads by default) with a model card quoting its scores
 
 Jobs are listed task by task, so the table fills in row by row. A job that completed is skipped on a re-run;
 one killed half-way resumes (collection skips stored seeds, training resumes from its last checkpoint).
@@ -35,7 +37,7 @@ from assistive_teleop.jobgraph import Job, done_jobs, run_graph
 __all__ = ["PAPER_TASKS", "ReproduceCommand", "reproduce"]
 
 PAPER_TASKS = ("stack", "nut_round", "kit_hexagon", "drawer_open", "bowl_in_drawer", "itch_scratch", "drinking")
-STAGES = ("corpus", "pretrain", "demos", "train", "eval", "ablation", "transfer")
+STAGES = ("corpus", "pretrain", "demos", "train", "eval", "ablation", "transfer", "ship")
 TABLE_MODES = ("manual", "auto_scratch", "auto_pretrained", "assistive")
 
 # Seed ranges: training scenes from 0, evaluation scenes from EVAL_SEED; never overlapping.
@@ -64,6 +66,8 @@ class ReproduceCommand:
     finetune_min: float | None = None
     """Per-model fine-tuning / scratch time budget in minutes (default: 6 for cpu, 240 for paper)."""
     eval_episodes: int = 50
+    ship_to: Path = Path("checkpoints")
+    """Where stage ``ship`` puts each task's model (as <ship_to>/<preset>/<task>)."""
 
 
 def _budgets(cmd: ReproduceCommand) -> tuple[float, float]:
@@ -89,6 +93,21 @@ def _train_job(kind: str, **kwargs: Any) -> dict[str, Any]:
     else:
         run_train(TrainCommand(**kwargs))
     return {"checkpoint": str(Path(kwargs["out"]) / "best")}
+
+
+def _ship_job(source: Path, dest: Path, results: tuple[Path, ...], notes: str) -> dict[str, Any]:
+    """Copy checkpoint ``source`` to ``dest`` (replacing it) and write its model card."""
+    import shutil
+
+    from assistive_teleop.train.card import CardCommand, write_model_card
+
+    tmp = dest.with_name(dest.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(source, tmp, ignore=shutil.ignore_patterns("train_state.json", "optimizer.pt", "tb"))
+    shutil.rmtree(dest, ignore_errors=True)
+    tmp.replace(dest)
+    card = write_model_card(CardCommand(checkpoint=dest, results=tuple(r for r in results if r.is_file()), notes=notes))
+    return {"checkpoint": str(dest), "card": str(card)}
 
 
 def _eval_job(**kwargs: Any) -> dict[str, Any]:
@@ -160,6 +179,18 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
         Job("transfer/test_scenes", _eval_job, dict(
             transfer, seed_start=EVAL_SEED, out=results / "transfer_test_scenes"), after=("pretrain",)),
     ]  # fmt: skip
+    shipped = cmd.ship_to / cmd.preset
+    jobs.append(Job("ship/pretrained", _ship_job, dict(
+        source=pretrained, dest=shipped / "pretrained", results=(results / "transfer_test_scenes" / "results.json",),
+        notes=f"Pretrained on the Sawyer pick-and-place corpus by `assistive-teleop reproduce --preset {cmd.preset}`.",
+    ), after=("pretrain",)))  # fmt: skip
+    for task in cmd.tasks:
+        jobs.append(Job(f"ship/{task}", _ship_job, dict(
+            source=ckpt / "finetuned" / task / "best", dest=shipped / task,
+            results=(results / "table1" / "results.json",),
+            notes=f"The pretrained model fine-tuned on the {task} demonstrations by `assistive-teleop reproduce "
+            f"--preset {cmd.preset}`; its row of Table 1 is the `{task}` row above (auto_pretrained, assistive).",
+        ), after=tuple(f"eval/{task}/{m}" for m in TABLE_MODES)))  # fmt: skip
     return jobs
 
 
