@@ -206,3 +206,18 @@ def test_the_train_command_runs_under_torchrun_with_two_gloo_processes(tmp_path:
     assert proc.returncode == 0, proc.stderr[-3000:]
     rec = json.loads((out / "best" / "config.json").read_text())["training"]
     assert rec["world_size"] == 2 and rec["steps"] == 3
+
+
+def test_schedules_decay_warm_up_and_fine_tuning_rates() -> None:
+    from assistive_teleop.train.presets import CPU, PAPER, Schedule, finetune_preset
+
+    s = Schedule(lr_start=1e-4, lr_end=5e-5, decay_steps=100)
+    assert s.lr(0) == 1e-4 and s.lr(50) == pytest.approx(7.5e-5) and s.lr(100) == s.lr(10_000) == 5e-5
+    w = Schedule(lr_start=1e-4, lr_end=1e-4, decay_steps=1, warmup_steps=10)
+    assert w.lr(0) == pytest.approx(1e-5) and w.lr(4) == pytest.approx(5e-5) and w.lr(9) == w.lr(500) == 1e-4
+    assert finetune_preset(PAPER).schedule.lr(0) == pytest.approx(5e-5)  # the paper's fine-tuning rate
+    assert finetune_preset(CPU).schedule.lr(0) == pytest.approx(1.5e-4)  # scaled like the cpu preset's 3e-4
+    ft = finetune_preset(CPU, lr=5e-5, warmup_steps=100)
+    assert ft.schedule.lr(0) == pytest.approx(5e-7) and ft.schedule.lr(99) == pytest.approx(5e-5)
+    with pytest.raises(ConfigError):
+        finetune_preset(CPU, lr=0.0)

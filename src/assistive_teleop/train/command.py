@@ -66,6 +66,10 @@ class FinetuneCommand:
     steps: int | None = None
     time_budget_min: float | None = None
     budget_clock: Literal["wall", "cpu"] = "wall"
+    lr: float | None = None
+    """Constant learning rate (default: the paper's 5e-5, scaled like the preset's pretraining rate)."""
+    warmup_steps: int = 0
+    """Ramp the rate up over this many steps first (use it when continuing from a converged model)."""
     seed: int = 0
     threads: int | None = None
     object_loss: bool = True
@@ -128,8 +132,8 @@ def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
     if cmd.threads is not None:
         torch.set_num_threads(cmd.threads)
     preset = get_preset(cmd.preset)
-    if finetune:
-        preset = finetune_preset(preset)
+    if isinstance(cmd, FinetuneCommand):
+        preset = finetune_preset(preset, cmd.lr, cmd.warmup_steps)
     if not cmd.object_loss:
         preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, object_loss=False))
     weights = StepWeights(human=cmd.human_weight, pre_intervention_s=cmd.pre_intervention_s)

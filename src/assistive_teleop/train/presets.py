@@ -15,15 +15,22 @@ __all__ = ["CPU", "PAPER", "PRESETS", "TINY", "Schedule", "TrainPreset", "finetu
 
 @dataclass(frozen=True)
 class Schedule:
-    """Learning rate ``lr_start`` decaying linearly to ``lr_end`` over ``decay_steps`` (then held)."""
+    """Learning rate ``lr_start`` decaying linearly to ``lr_end`` over ``decay_steps`` (then held).
+
+    ``warmup_steps`` ramp the rate up linearly from ``lr_start / warmup_steps`` first. Fine-tuning needs it: a
+    fresh AdamW state makes its first updates about ``lr`` per weight whatever the gradient, which knocked a
+    trained stack model from 39.0 to 41.1 mm held-out error within 100 steps (results/cpu/continual/).
+    """
 
     lr_start: float
     lr_end: float
     decay_steps: int
+    warmup_steps: int = 0
 
     def lr(self, step: int) -> float:
         frac = min(max(step, 0) / max(self.decay_steps, 1), 1.0)
-        return self.lr_start + frac * (self.lr_end - self.lr_start)
+        warm = min((max(step, 0) + 1) / self.warmup_steps, 1.0) if self.warmup_steps > 0 else 1.0
+        return warm * (self.lr_start + frac * (self.lr_end - self.lr_start))
 
 
 @dataclass(frozen=True)
@@ -132,8 +139,12 @@ def get_preset(name: str) -> TrainPreset:
     return PRESETS[name]
 
 
-def finetune_preset(preset: TrainPreset) -> TrainPreset:
-    """The fine-tuning variant of a preset: the paper's constant 5e-5 (scaled like the preset's pretraining lr)."""
-    scale = preset.schedule.lr_start / 1e-4
-    lr = 5e-5 * scale
-    return replace(preset, name=f"{preset.name}-finetune", schedule=Schedule(lr_start=lr, lr_end=lr, decay_steps=1))
+def finetune_preset(preset: TrainPreset, lr: float | None = None, warmup_steps: int = 0) -> TrainPreset:
+    """The fine-tuning variant of a preset: the paper's constant 5e-5 (scaled like the preset's pretraining lr),
+    or ``lr``; optionally warmed up over ``warmup_steps``."""
+    if lr is None:
+        lr = 5e-5 * preset.schedule.lr_start / 1e-4
+    if lr <= 0 or warmup_steps < 0:
+        raise ConfigError(f"fine-tuning needs lr > 0 and warmup_steps >= 0, got {lr}, {warmup_steps}")
+    schedule = Schedule(lr_start=lr, lr_end=lr, decay_steps=1, warmup_steps=warmup_steps)
+    return replace(preset, name=f"{preset.name}-finetune", schedule=schedule)
