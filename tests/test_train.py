@@ -221,3 +221,32 @@ def test_schedules_decay_warm_up_and_fine_tuning_rates() -> None:
     assert ft.schedule.lr(0) == pytest.approx(5e-7) and ft.schedule.lr(99) == pytest.approx(5e-5)
     with pytest.raises(ConfigError):
         finetune_preset(CPU, lr=0.0)
+
+
+def test_finetune_collected_continues_on_new_episodes_and_the_models_own_data(
+    tmp_path: Path, tiny_checkpoint: Path
+) -> None:
+    from assistive_teleop.cli import main
+    from assistive_teleop.data.store import EpisodeStore
+    from assistive_teleop.train.command import finetune_collected
+
+    demos, collected = tmp_path / "demos.hdf5", tmp_path / "collected.hdf5"
+    for path, seed in ((demos, 1), (collected, 2)):
+        with EpisodeStore.open(path, "a") as st:
+            for ep in synthetic_episodes(3, seed=seed):
+                st.append(ep)
+    main(["train", "--preset", "cpu", "--data", str(demos), "--out", str(tmp_path / "run"), "--steps", "1"])
+    best = finetune_collected(tmp_path / "run" / "best", collected, minutes=0.03, out=tmp_path / "ft")
+    rec = json.loads((best / "config.json").read_text())["training"]
+    assert [d["path"] for d in rec["data"]] == [str(collected), str(demos)]
+    assert rec["init"] == str(tmp_path / "run" / "best") and rec["preset"] == "cpu-finetune"
+    with pytest.raises(ConfigError, match="preset 'tiny'"):
+        finetune_collected(tiny_checkpoint, collected, minutes=0.03, out=tmp_path / "no")
+
+
+def test_the_app_refuses_a_non_positive_finetune_budget_before_serving(tmp_path: Path) -> None:
+    from assistive_teleop.ui.app import AppConfig, run_app
+
+    with pytest.raises(ConfigError, match="--finetune-after"):
+        run_app(AppConfig(out=tmp_path / "c.hdf5", finetune_after=0.0), serve_for=0.1)
+    assert not (tmp_path / "c.hdf5").exists()

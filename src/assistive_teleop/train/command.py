@@ -10,7 +10,9 @@ import shlex
 import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
+
+import tyro
 
 from assistive_teleop.errors import ConfigError, DatasetError
 
@@ -58,8 +60,8 @@ class TrainCommand:
 class FinetuneCommand:
     """Fine-tune a pretrained forecaster (the paper's constant 5e-5 schedule, scaled per preset)."""
 
-    init: Path
-    """The pretrained checkpoint (required)."""
+    init: Annotated[Path, tyro.conf.arg(aliases=("--checkpoint",))]
+    """The checkpoint to start from (required; also --checkpoint)."""
     data: tuple[Path, ...]
     out: Path
     preset: Literal["cpu", "paper"] = "cpu"
@@ -167,3 +169,36 @@ def run_train(cmd: TrainCommand) -> TrainResult:
 
 def run_finetune(cmd: FinetuneCommand) -> TrainResult:
     return _run(cmd, finetune=True)
+
+
+def finetune_collected(checkpoint: Path, collected: Path, minutes: float, out: Path | None = None) -> Path:
+    """Continual learning between app sessions: fine-tune ``checkpoint`` on the episodes in ``collected``.
+
+    The model's own training data join in where those files exist here (so it does not forget them). The
+    run uses the checkpoint's preset, a warm-up of 100 steps and ``minutes`` of training; returns the new
+    checkpoint (``<out>/best``; ``out`` defaults to ``<collected>_finetuned_<time>`` beside the store).
+    """
+    import json
+    import time
+
+    meta = json.loads((checkpoint / "config.json").read_text())
+    training = meta.get("training", {})
+    preset = str(training.get("preset", "")).removesuffix("-finetune")
+    if preset not in ("cpu", "paper"):
+        raise ConfigError(
+            f"{checkpoint} was trained with preset {preset!r}; fine-tuning continues a 'cpu' or 'paper' model only"
+        )
+    data = [collected]
+    for d in training.get("data", []):
+        p = Path(d.get("path", ""))
+        if p.is_file() and p.resolve() != collected.resolve():
+            data.append(p)
+    if out is None:
+        out = collected.with_name(f"{collected.stem}_finetuned_{time.strftime('%Y%m%d-%H%M%S')}")
+    print(f"fine-tuning {checkpoint} on {', '.join(map(str, data))} for {minutes} min -> {out}", flush=True)
+    cmd = FinetuneCommand(
+        init=checkpoint, data=tuple(data), out=out, preset=preset,  # type: ignore[arg-type]
+        time_budget_min=minutes, warmup_steps=100,
+    )  # fmt: skip
+    run_finetune(cmd)
+    return out / "best"

@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from assistive_teleop.errors import TeleopInputError
+from assistive_teleop.errors import ConfigError, TeleopInputError
 from assistive_teleop.teleop.devices import SpaceMouseInput, gizmo_pose, open_spacemouse
 from assistive_teleop.teleop.session import ControlLoop, Mode, SessionView, TeleopSession
 from assistive_teleop.ui.scene import ForecastOverlay, MujocoScene, TargetGhost, body_poses, wxyz
@@ -56,6 +56,9 @@ class AppConfig:
     """Estimate how sure the forecast is and draw it as a tube around the blue path (one batched forward pass)."""
     ask_for_help: float | None = None
     """Metres of forecast spread above which the robot pauses and asks for help (implies --uncertainty)."""
+    finetune_after: float | None = None
+    """Continual learning: when the app stops, fine-tune the forecaster for this many minutes on the episodes
+    in --out (plus its own training data where present) and print the new checkpoint for the next session."""
 
 
 def _mode_text(v: SessionView) -> str:
@@ -297,6 +300,8 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
     from assistive_teleop.teleop.help import AskForHelp
     from assistive_teleop.teleop.session import ExpertPolicy, RobotPolicy, SessionConfig, load_forecast_policy
 
+    if config.finetune_after is not None and config.finetune_after <= 0:
+        raise ConfigError(f"--finetune-after must be a positive number of minutes, got {config.finetune_after}")
     policy: RobotPolicy
     if config.robot == "forecast":
         policy = load_forecast_policy(
@@ -329,3 +334,12 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
             session.close()  # the episode in flight stays journalled: the next start recovers it
     task.close()
     print(f"stopped; {session.saved} episodes saved to {config.out}", flush=True)
+    if config.finetune_after is not None and config.robot == "forecast":
+        from assistive_teleop.teleop.session import default_checkpoint
+        from assistive_teleop.train.command import finetune_collected
+
+        ckpt = Path(config.checkpoint) if config.checkpoint is not None else default_checkpoint(config.task)
+        if (ckpt / "best" / "config.json").is_file():
+            ckpt = ckpt / "best"
+        best = finetune_collected(ckpt, config.out, config.finetune_after)
+        print(f"next session: assistive-teleop teleop --task {config.task} --checkpoint {best}", flush=True)
