@@ -104,6 +104,8 @@ def test_step_weights_drop_the_robot_steps_before_each_take_over_and_weigh_up_th
     np.testing.assert_array_equal(w[44:49], 3.0)
     np.testing.assert_array_equal(w[49:], 1.0)  # handed back and finished: kept
     np.testing.assert_array_equal(step_weights(np.full(50, D, np.int8), cfg), 1.0)
+    only_people = step_weights(mode, StepWeights(human=2.0, robot=0.0))
+    np.testing.assert_array_equal(only_people, np.where(mode == H, 2.0, 0.0))
     with pytest.raises(ConfigError):
         StepWeights(human=-1.0)
 

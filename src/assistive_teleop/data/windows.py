@@ -49,19 +49,21 @@ def episode_travel(ee_poses: NDArray[np.floating], start: float = 0.0) -> F64:
 class StepWeights:
     """Loss weight of each step by who controlled it (Sirius, Liu et al. 2022, for assisted episodes).
 
-    Demonstration steps (``ActionMode.DEMO``) and the robot's own steps weigh 1. Human interventions weigh
-    ``human``: they are the corrections the model lacked. The last ``pre_intervention_s`` seconds of robot
-    control before each take-over weigh 0: that is the behaviour the person stepped in to stop (a grasp
-    heading for the wrong place, a stall). The simulated operator takes over after at most 8 s without
-    progress, hence 10 s by default. Pure demonstrations are unaffected.
+    Demonstration steps (``ActionMode.DEMO``) weigh 1 and the robot's own steps ``robot`` (0 learns from
+    demonstrations and interventions only, as HG-DAgger does). Human interventions weigh ``human``: they are
+    the corrections the model lacked. The last ``pre_intervention_s`` seconds of robot control before each
+    take-over weigh 0: that is the behaviour the person stepped in to stop (a grasp heading for the wrong
+    place, a stall). The simulated operator takes over after at most 8 s without progress, hence 10 s by
+    default. Pure demonstrations are unaffected.
     """
 
     human: float = 2.0
     pre_intervention_s: float = 10.0
+    robot: float = 1.0
     control_hz: float = 20.0
 
     def __post_init__(self) -> None:
-        if self.human < 0 or self.pre_intervention_s < 0 or self.control_hz <= 0:
+        if min(self.human, self.robot, self.pre_intervention_s) < 0 or self.control_hz <= 0:
             raise ConfigError(f"StepWeights must be non-negative (control_hz positive), got {self}")
 
 
@@ -69,6 +71,7 @@ def step_weights(action_mode: NDArray[np.integer], cfg: StepWeights) -> NDArray[
     """Per-step loss weights (T,) of one episode from its ``action_mode`` (see ``StepWeights``)."""
     mode = np.asarray(action_mode)
     w = np.ones(mode.shape, dtype=np.float32)
+    w[mode == spec.ActionMode.ROBOT] = cfg.robot
     w[mode == spec.ActionMode.HUMAN] = cfg.human
     pre = round(cfg.pre_intervention_s * cfg.control_hz)
     takeovers = np.flatnonzero((mode[1:] == spec.ActionMode.HUMAN) & (mode[:-1] == spec.ActionMode.ROBOT)) + 1

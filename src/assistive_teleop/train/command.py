@@ -54,6 +54,8 @@ class TrainCommand:
     """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
     pre_intervention_s: float = 10.0
     """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
+    robot_weight: float = 1.0
+    """Loss weight of the robot's own steps in assisted episodes (0: learn from demos and interventions only)."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,8 @@ class FinetuneCommand:
     """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
     pre_intervention_s: float = 10.0
     """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
+    robot_weight: float = 1.0
+    """Loss weight of the robot's own steps in assisted episodes (0: learn from demos and interventions only)."""
 
 
 def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]]:
@@ -138,7 +142,7 @@ def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
         preset = finetune_preset(preset, cmd.lr, cmd.warmup_steps)
     if not cmd.object_loss:
         preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, object_loss=False))
-    weights = StepWeights(human=cmd.human_weight, pre_intervention_s=cmd.pre_intervention_s)
+    weights = StepWeights(human=cmd.human_weight, pre_intervention_s=cmd.pre_intervention_s, robot=cmd.robot_weight)
     preset = dataclasses.replace(preset, step_weights=weights)
     train_eps, valid_eps = load_episodes(cmd.data)
     record = {
