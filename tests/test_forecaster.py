@@ -85,6 +85,9 @@ def test_fast_path_stays_close_to_fp32(run_dir: Path) -> None:
         corners(a.actions[:, :7], spec.EE_BOX_EXTENTS) - corners(b.actions[:, :7], spec.EE_BOX_EXTENTS), axis=-1
     )
     assert err.mean() < 0.005  # metres; bf16 rounding only (the benchmark measures it on the paper size)
+    if fast.bf16:  # the fast path runs a bf16 copy; the model it was given stays fp32, normaliser included
+        assert all(p.dtype == torch.float32 for p in fast.model.parameters())
+        assert all(b.dtype == torch.float32 for b in fast.model.normalizer.buffers())
 
 
 def test_errors_for_bad_inputs_and_windows_that_do_not_fit(run_dir: Path) -> None:
