@@ -138,7 +138,15 @@ def test_the_table_merges_completed_eval_jobs_only(tmp_path: Path) -> None:
     assert set(table["tasks"]) == {"stack"}
     assert table["tasks"]["stack"]["assistive"]["success_rate"] == 0.5
     assert table["tasks"]["stack"]["assistive"]["manual_time_s"] == 1.5
-    assert (tmp_path / "table1" / "table.md").is_file()
+    md = (tmp_path / "table1" / "table.md").read_text()
+    assert "| Average (1 of 7 tasks) |" in md
+
+
+def test_table_rows_follow_the_papers_order() -> None:
+    from assistive_teleop.eval.report import aggregate
+
+    eps = [_ep(t, "manual", 1, True) for t in ("drinking", "pick_place", "stack", "nut_round")]
+    assert list(aggregate(eps)["tasks"]) == ["stack", "nut_round", "drinking", "pick_place"]
 
 
 def test_episodes_csv_round_trips_and_foreign_files_are_refused(tmp_path: Path) -> None:

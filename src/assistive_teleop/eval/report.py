@@ -50,7 +50,9 @@ TASK_LETTERS = {
 def aggregate(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     """``{"tasks": {task: {mode: {...}}}, "average": {mode: {...}}}`` from episode results."""
     tasks: dict[str, dict[str, dict[str, Any]]] = {}
-    for task in dict.fromkeys(r.task for r in results):
+    order = list(TASK_LETTERS)  # the paper's A-G first, then any other task in the order met
+    seen = list(dict.fromkeys(r.task for r in results))
+    for task in sorted(seen, key=lambda t: (order.index(t) if t in order else len(order), seen.index(t))):
         tasks[task] = {}
         for mode in MODES:
             rs = [r for r in results if r.task == task and r.mode == mode]
@@ -106,7 +108,9 @@ def table_markdown(summary: dict[str, Any], paper: bool = True) -> str:
         "auto_pretrained": (0.671, 0.0),
         "assistive": (0.961, 5.5),
     }
-    lines.append(row("Average", summary["average"], avg_paper))
+    n_tasks = len(summary["tasks"])
+    label = "Average" if n_tasks >= len(TASK_LETTERS) else f"Average ({n_tasks} of {len(TASK_LETTERS)} tasks)"
+    lines.append(row(label, summary["average"], avg_paper))
     if paper:
         lines.append("")
         lines.append("Ours, measured; the paper's Table 1 in parentheses (their average is over A-G).")
