@@ -45,6 +45,8 @@ def test_jobs_run_once_in_dependency_order_and_are_skipped_on_a_rerun(tmp_path: 
     assert "=== done" in (tmp_path / "stages" / "logs" / "c" / "x.log").read_text()
     run_graph(jobs, tmp_path / "stages", workers=2)
     assert Path(trace).read_text().split() == ["1", "2", "3"]  # nothing ran again
+    run_graph(jobs, tmp_path / "stages", workers=2, rerun=lambda name: name == "b")
+    assert Path(trace).read_text().split() == ["1", "2", "3", "2", "3"]  # b again, and c/x which waits on it
 
 
 def test_a_failed_job_fails_its_dependents_only_and_reruns_next_time(tmp_path: Path) -> None:
@@ -107,6 +109,8 @@ def test_the_paper_graph(tmp_path: Path) -> None:
 def test_unknown_stage_and_missing_inputs_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="unknown stage"):
         reproduce(ReproduceCommand(out=tmp_path, stages=("corpus", "magic")))
+    with pytest.raises(ConfigError, match="unknown stage"):
+        reproduce(ReproduceCommand(out=tmp_path, rerun=("trian",)))
     with pytest.raises(ConfigError, match=r"job pretrain needs \['corpus'\].*add their stage"):
         reproduce(ReproduceCommand(out=tmp_path, stages=("pretrain",)))
 

@@ -86,10 +86,13 @@ def run_graph(
     root: Path,
     workers: int = 2,
     on_done: Callable[[str, dict[str, Any]], None] | None = None,
+    rerun: Callable[[str], bool] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Run ``jobs`` (in list order of priority among those ready) on ``workers`` processes; returns each result.
 
     ``on_done(name, result)`` runs in this process after each job completes (e.g. to refresh a report).
+    Jobs for which ``rerun(name)`` is true run again although they completed before, and so does every job
+    that waits on them (e.g. longer training budgets: the training resumes, its evaluation is redone).
     """
     names = [j.name for j in jobs]
     if len(set(names)) != len(names):
@@ -100,6 +103,17 @@ def run_graph(
             raise ConfigError(f"job {job.name!r} waits on unknown job(s) {missing}")
     root.mkdir(parents=True, exist_ok=True)
     results = done_jobs(root, jobs)
+    if rerun is not None:
+        again = {j.name for j in jobs if rerun(j.name)}
+        changed = True
+        while changed:
+            changed = False
+            for job in jobs:
+                if job.name not in again and any(d in again for d in job.after):
+                    again.add(job.name)
+                    changed = True
+        for name in again:
+            results.pop(name, None)
     for name in results:
         print(f"[jobs] {name}: done before, skipping", flush=True)
     failed: dict[str, str] = {}

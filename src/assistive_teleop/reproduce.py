@@ -59,6 +59,10 @@ class ReproduceCommand:
     tasks: tuple[str, ...] = PAPER_TASKS
     stages: tuple[str, ...] = STAGES
     """Run only the jobs of these stages (the jobs they wait on must have completed)."""
+    rerun: tuple[str, ...] = ()
+    """Run the jobs of these stages again, and everything after them, although they completed (e.g. with
+    ``--finetune-min 20 --rerun train``: trainings resume from their last checkpoint up to the new budget and
+    their evaluations are redone)."""
     workers: int = 2
     corpus_episodes: int = 533
     pretrain_min: float | None = None
@@ -208,7 +212,7 @@ def write_table(root: Path, out: Path, meta: dict[str, Any]) -> dict[str, Any] |
 
 
 def reproduce(cmd: ReproduceCommand) -> dict[str, Any]:
-    unknown = set(cmd.stages) - set(STAGES)
+    unknown = (set(cmd.stages) | set(cmd.rerun)) - set(STAGES)
     if unknown:
         raise ConfigError(f"unknown stage(s) {sorted(unknown)}; stages are {', '.join(STAGES)}")
     root = cmd.out / cmd.preset
@@ -217,7 +221,7 @@ def reproduce(cmd: ReproduceCommand) -> dict[str, Any]:
     every = _jobs(cmd, root, results)
     jobs = [j for j in every if j.name.split("/")[0] in cmd.stages]
     chosen = {j.name for j in jobs}
-    done = done_jobs(stages, every)
+    done = {k: v for k, v in done_jobs(stages, every).items() if k.split("/")[0] not in cmd.rerun}
     for job in jobs:
         missing = [d for d in job.after if d not in chosen and d not in done]
         if missing:
@@ -236,7 +240,8 @@ def reproduce(cmd: ReproduceCommand) -> dict[str, Any]:
         if name.startswith("eval/"):
             write_table(root, results / "table1", meta)
 
-    out = run_graph(jobs, stages, workers=cmd.workers, on_done=refresh)
+    again = set(cmd.rerun)
+    out = run_graph(jobs, stages, workers=cmd.workers, on_done=refresh, rerun=lambda n: n.split("/")[0] in again)
     summary: dict[str, Any] = {"command": command, "preset": cmd.preset, "jobs": {**done, **out}}
     table = write_table(root, results / "table1", meta)
     if table is not None:
