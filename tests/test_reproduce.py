@@ -71,6 +71,9 @@ def test_a_failed_job_fails_its_dependents_only_and_reruns_next_time(tmp_path: P
 
 def test_bad_graphs_are_refused(tmp_path: Path) -> None:
     t = str(tmp_path / "t")
+    done = tmp_path / "done"  # a job outside the list that completed before satisfies its dependents
+    run_graph([Job("a", _touch, dict(path=t, value=1))], done)
+    assert run_graph([Job("b", _touch, dict(path=t, value=2), after=("a",))], done)["b"]["value"] == 2
     with pytest.raises(ConfigError, match="unknown job"):
         run_graph([Job("a", _touch, dict(path=t, value=1), after=("nope",))], tmp_path)
     with pytest.raises(ConfigError, match="unique"):

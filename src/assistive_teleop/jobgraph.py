@@ -97,12 +97,14 @@ def run_graph(
     names = [j.name for j in jobs]
     if len(set(names)) != len(names):
         raise ConfigError(f"job names must be unique: {sorted(n for n in names if names.count(n) > 1)}")
-    for job in jobs:
-        missing = [d for d in job.after if d not in names]
-        if missing:
-            raise ConfigError(f"job {job.name!r} waits on unknown job(s) {missing}")
     root.mkdir(parents=True, exist_ok=True)
     results = done_jobs(root, jobs)
+    for job in jobs:  # a job may wait on one outside ``jobs`` that completed in an earlier run
+        for d in job.after:
+            if d not in names and d not in results:
+                if not _marker(root, d).is_file():
+                    raise ConfigError(f"job {job.name!r} waits on unknown job {d!r} (not listed, never completed)")
+                results[d] = json.loads(_marker(root, d).read_text())
     if rerun is not None:
         again = {j.name for j in jobs if rerun(j.name)}
         changed = True
