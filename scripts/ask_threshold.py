@@ -6,7 +6,7 @@ next 40 steps) of every forecast made while the robot drove. The threshold is th
 the robot would have asked on that fraction of its forecasts. Also checks on the checkpoint's validation
 windows that the spread correlates with the actual forecast error.
 
-    .venv/bin/python scripts/ask_threshold.py --checkpoint checkpoints/cpu/stack --data runs/ship/stack.hdf5 \
+    .venv/bin/python scripts/ask_threshold.py --checkpoint checkpoints/cpu/stack_scratch --data runs/ship/stack.hdf5 \
         --seeds 0 35 --out results/uncertainty/calibration.json
 """
 
