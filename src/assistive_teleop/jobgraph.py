@@ -160,7 +160,8 @@ def run_graph(
                 tmp.write_text(json.dumps(out, indent=2, default=str) + "\n")
                 tmp.replace(marker)
                 results[job.name] = out
-                print(f"[jobs] {job.name}: done in {wall} s ({len(results)}/{len(jobs)})", flush=True)
+                n_done = sum(n in results for n in names)
+                print(f"[jobs] {job.name}: done in {wall} s ({n_done}/{len(jobs)})", flush=True)
                 if on_done is not None:
                     on_done(job.name, out)
     if failed:

@@ -36,6 +36,7 @@ def model_card(checkpoint: Path, results: tuple[Path, ...] = (), notes: str = ""
     tr = meta.get("training", {})
     m = meta.get("model", {})
     cmd = tr.get("command")
+    clock = " (CPU time: --budget-clock cpu)" if "--budget-clock cpu" in str(cmd) else ""
     lines = [
         f"# Model card: `{checkpoint}`",
         "",
@@ -46,7 +47,8 @@ def model_card(checkpoint: Path, results: tuple[Path, ...] = (), notes: str = ""
         f"- command: `{shlex.join(cmd) if isinstance(cmd, list) else cmd}`",
         f"- preset: `{tr.get('preset')}`, seed {tr.get('seed')}, initialised from: `{tr.get('init')}`",
         f"- steps: {tr.get('steps')} (best validation at step {tr.get('best_step')}), "
-        f"{tr.get('elapsed_s')} s of training, bf16 autocast: {tr.get('bf16')}, world size {tr.get('world_size')}",
+        f"{tr.get('elapsed_s')} s of training{clock}, bf16 autocast: {tr.get('bf16')}, "
+        f"world size {tr.get('world_size')}",
         f"- episodes: {tr.get('train_episodes')} train, {tr.get('valid_episodes')} validation",
         "- data:",
     ]
