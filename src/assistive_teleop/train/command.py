@@ -125,7 +125,7 @@ def _command_line(cmd: TrainCommand | FinetuneCommand, name: str) -> str:
     return shlex.join(parts)
 
 
-def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
+def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
     import torch
 
     from assistive_teleop.data.windows import StepWeights
@@ -146,7 +146,7 @@ def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
     preset = dataclasses.replace(preset, step_weights=weights)
     train_eps, valid_eps = load_episodes(cmd.data)
     record = {
-        "command": _command_line(cmd, "finetune" if finetune else "train"),
+        "command": _command_line(cmd, "finetune" if isinstance(cmd, FinetuneCommand) else "train"),
         "argv": sys.argv,
         "data": [{"path": str(p), "sha256": file_sha256(p)} for p in cmd.data],
         "init": str(cmd.init) if cmd.init is not None else None,
@@ -168,11 +168,11 @@ def _run(cmd: TrainCommand | FinetuneCommand, finetune: bool) -> TrainResult:
 
 
 def run_train(cmd: TrainCommand) -> TrainResult:
-    return _run(cmd, finetune=False)
+    return _run(cmd)
 
 
 def run_finetune(cmd: FinetuneCommand) -> TrainResult:
-    return _run(cmd, finetune=True)
+    return _run(cmd)
 
 
 def finetune_collected(checkpoint: Path, collected: Path, minutes: float, out: Path | None = None) -> Path:
