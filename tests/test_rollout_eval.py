@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,10 +14,10 @@ from assistive_teleop.errors import ConfigError
 from assistive_teleop.eval.command import EvalCommand, run_eval
 from assistive_teleop.eval.harness import training_seeds
 from assistive_teleop.experts import make_expert, run_expert_episode
-from assistive_teleop.forecast import Forecast, Forecaster
+from assistive_teleop.forecast import Forecaster
 from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
 from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator, TakeoverReason, run_assisted
-from conftest import TRAIN_SEEDS
+from conftest import TRAIN_SEEDS, forecast_through
 
 
 @pytest.fixture(scope="module")
@@ -56,17 +57,6 @@ def test_rollout_forecasts_once_per_t_execute_and_feeds_back_real_states(task, t
     np.testing.assert_allclose(actions[1:6, :3], first.forecast(h).actions[:5, :3], atol=2e-3)
 
 
-def _forecast_through(points: np.ndarray, close_at: int) -> Forecast:
-    n = len(points)
-    actions = np.zeros((n, spec.ACTION_DIM))
-    actions[:, :3] = points
-    actions[:, 3:7] = [1.0, 0.0, 0.0, 0.0]
-    actions[close_at:, 7] = 1.0
-    states = np.zeros((n, spec.STATE_DIM))
-    states[:, :3] = points
-    return Forecast(states, actions, np.zeros(n), actions[:, 7].copy(), start_step=0, past_steps=1, latency_s=0.0)
-
-
 def test_operator_takes_over_on_a_grasp_away_from_the_object_and_not_on_one_at_it(task):
     task.reset(3)
     op = SimulatedOperator(task, make_expert("stack", 3), OperatorConfig())
@@ -75,11 +65,62 @@ def test_operator_takes_over_on_a_grasp_away_from_the_object_and_not_on_one_at_i
     blue = task.entity_poses()[0][:3]
     toward = np.linspace(ee, blue, 30)
     away = np.linspace(ee, blue + np.array([0.0, 0.25, 0.05]), 30)
-    assert op.judge(_forecast_through(toward, close_at=25)) is None
-    assert op.judge(_forecast_through(away, close_at=25)) == TakeoverReason.BAD_GRASP
+    assert op.judge(forecast_through(toward, close_at=25)) is None
+    assert op.judge(forecast_through(away, close_at=25)) == TakeoverReason.BAD_GRASP
     outside = toward.copy()
     outside[-1, 2] = 0.3  # below the table
-    assert op.judge(_forecast_through(outside, close_at=29)) == TakeoverReason.LEAVES_WORKSPACE
+    assert op.judge(forecast_through(outside, close_at=29)) == TakeoverReason.LEAVES_WORKSPACE
+
+
+def test_operator_reads_a_closed_command_as_holding_not_as_a_new_grasp(task):
+    task.reset(3)
+    op = SimulatedOperator(task, make_expert("stack", 3), OperatorConfig())
+    op.reset()
+    ee = task.ee_pose()[:3]
+    carry = np.linspace(ee, ee + np.array([0.1, 0.1, 0.05]), 30)  # closed all along, nowhere near the block
+    assert op.judge(forecast_through(carry, close_at=0)) == TakeoverReason.BAD_GRASP  # closing now, on nothing
+    op.last_command = 1.0  # the hand was already commanded closed: this forecast carries, it does not grasp
+    assert op.judge(forecast_through(carry, close_at=0)) is None
+
+
+def test_operator_finishes_the_episode_itself_when_time_runs_out(task, tiny_checkpoint):
+    # The tiny model cannot stack. Never giving up and with long cool-downs, the operator would nudge until the
+    # horizon; the deadline makes it take over for good while its expert can still finish.
+    ctl = ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10)
+    cfg = OperatorConfig(give_up_after=1000, cooldown_s=30.0, progress_timeout_s=30.0, stall_window_s=30.0)
+    op = SimulatedOperator(task, make_expert("stack", 13), cfg)
+    steps: list[tuple[int, bool]] = []  # (who drove, past the deadline)
+    res = run_assisted(task, ctl, op, seed=13, on_step=lambda s, a, m: steps.append((m, op.finishing)))
+    assert res.reasons[-1] == TakeoverReason.DEADLINE
+    assert res.success
+    after = [m for m, late in steps if late]
+    assert after and set(after) == {spec.ActionMode.HUMAN}  # no hand-back once the deadline is reached
+    # Without the deadline the same operator never steps in, and the model fails.
+    op_off = SimulatedOperator(task, make_expert("stack", 13), replace(cfg, deadline_factor=0.0))
+    off = run_assisted(task, ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10), op_off, seed=13)
+    assert TakeoverReason.DEADLINE not in off.reasons and not off.success
+
+
+def test_operator_taking_over_with_the_block_in_hand_places_it_and_finishes(task, tiny_checkpoint):
+    # A take-over during the carry nudges through the release, the plan's last gripper change; with only
+    # the retreat left a person does not hand back, so the operator finishes the episode.
+    task.reset(14)
+    carrier = make_expert("stack", 14)
+    carrier.reset(task)
+    while carrier.phase != "carry":
+        task.step(carrier.act(task))
+    ctl = ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10)
+    op = SimulatedOperator(task, make_expert("stack", 15), OperatorConfig())
+    op.reset()
+    op._take_over(TakeoverReason.STALL)
+    assert op.expert.segments[0].gripper > 0.5  # the re-plan keeps the block in hand
+    for _ in range(task.horizon):
+        action, mode = op.step(ctl)
+        assert mode == spec.ActionMode.HUMAN
+        task.step(action)
+        if task.success() and op.expert.done:
+            break
+    assert task.success() and op.finishing
 
 
 def test_assisted_episode_records_both_modes_and_counts_manual_time(task, tiny_checkpoint):

@@ -16,6 +16,8 @@ from assistive_teleop.sim.drinking import STRAW_TIP, DrinkingTask
 from assistive_teleop.sim.humanoid import figure_mjcf, lying_supine, seated_in_wheelchair
 from assistive_teleop.sim.itch_scratch import DWELL_S as ITCH_DWELL
 from assistive_teleop.sim.itch_scratch import ITCH_LOCATIONS, TOOL_HEAD_RADIUS, TOOL_TIP, ItchScratchTask, itch_index
+from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator, TakeoverReason
+from conftest import forecast_through
 
 
 @pytest.fixture(scope="module")
@@ -270,3 +272,30 @@ def test_expert_solves_the_task(name: str, seed: int) -> None:
         assert episode.success
     finally:
         task.close()
+
+
+# ---- the simulated operator on a tool whose grasp is away from the tracked point ----------------------------------
+
+
+def test_operator_judges_a_drinking_grasp_against_the_mug_not_the_straw_tip(drink: DrinkingTask) -> None:
+    # Entity 0 is the straw tip, about 13 cm above where a hand grasps the mug: the operator must compare
+    # the forecast grasp with where its expert would grasp, or it takes over from every good grasp.
+    drink.reset(5)
+    op = SimulatedOperator(drink, make_expert("drinking", 5), OperatorConfig())
+    op.reset()
+    grasp = next(s for s in op.expert.plan(drink) if s.gripper > 0.5).goal(drink)[:3]
+    tip = drink.entity_poses()[0][:3]
+    assert np.linalg.norm(grasp - tip) > 0.08
+    ee = drink.ee_pose()[:3]
+    assert op.judge(forecast_through(np.linspace(ee, grasp, 30), close_at=25)) is None
+    assert op.judge(forecast_through(np.linspace(ee, tip, 30), close_at=25)) == TakeoverReason.BAD_GRASP
+
+
+def test_drinking_expert_taking_over_with_the_mug_in_hand_serves_it(drink: DrinkingTask) -> None:
+    drink.reset(6)
+    expert = make_expert("drinking", 6)
+    expert.reset(drink)
+    while expert.phase != "carry":
+        drink.step(expert.act(drink))
+    # The fingers read ~0.2 closed on the wide mug; a re-plan from here must not open the hand to grasp again.
+    assert make_expert("drinking", 7).plan(drink)[0].name == "carry"

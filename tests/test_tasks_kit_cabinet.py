@@ -286,3 +286,15 @@ def test_bowl_resting_in_drawer_stays_in_it(bowl: BowlInDrawerTask) -> None:
     _idle(bowl, 100)  # 5 s: it must not fall through the drawer's floor
     assert bowl.bowl_in_drawer()
     assert bowl.bowl_pose()[2] > inside[2]
+
+
+def test_drawer_expert_taking_over_with_the_handle_in_hand_pulls(drawer: DrawerOpenTask) -> None:
+    # The operator re-plans whenever it takes over: with the bar already gripped it must pull, not let go
+    # and come down on the handle again (which cost the simulated operator the whole horizon).
+    drawer.reset(4)
+    expert = make_expert("drawer_open", 4)
+    expert.reset(drawer)
+    assert make_expert("drawer_open", 5).plan(drawer)[0].name == "approach"
+    while expert.phase != "pull":
+        drawer.step(expert.act(drawer))
+    assert make_expert("drawer_open", 5).plan(drawer)[0].name == "pull"

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
+import os
 import sys
 import time
 import traceback
@@ -47,6 +48,8 @@ def _init_worker() -> None:
     import torch
 
     torch.set_num_threads(1)
+    # Progress bars go to log files: one line every 30 s instead of one per update (tqdm reads TQDM_*).
+    os.environ.setdefault("TQDM_MININTERVAL", "30")
 
 
 def _run_logged(fn: Callable[..., dict[str, Any]], kwargs: dict[str, Any], log: str) -> dict[str, Any]:

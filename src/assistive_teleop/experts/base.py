@@ -99,6 +99,21 @@ class ScriptedExpert(ABC):
         self._speed = 0.0
         self._start_segment(task, 0)
 
+    def duration_s(self, task: Task, segments: list[Segment] | None = None) -> float:
+        """About how long ``segments`` (default: a fresh plan from the current scene) take this expert.
+
+        Each segment: its path from the previous goal at this expert's cruise speed, plus its dwell. Goals are
+        read from the scene as it is now, so the estimate is rough once objects will have moved; the operator
+        uses it with a safety factor.
+        """
+        segs = self.plan(task) if segments is None else segments
+        pos, total = task.ee_pose()[:3], 0.0
+        for seg in segs:
+            goal = seg.goal(task)[:3]
+            total += float(np.linalg.norm(goal - pos)) / (seg.speed * self.style.tempo) + seg.dwell
+            pos = goal
+        return total
+
     @property
     def done(self) -> bool:
         return self._p.index >= len(self.segments)

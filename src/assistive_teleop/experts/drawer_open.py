@@ -59,7 +59,7 @@ class DrawerOpenExpert(ScriptedExpert):
             return np.concatenate([ee[:3] + [0, 0, HANDLE_HALF_LEN[drawer] + 0.06], ee[3:]])
 
         fast, slow = float(r.uniform(0.2, 0.3)), float(r.uniform(0.06, 0.1))
-        return [
+        segments = [
             Segment("approach", above_handle, OPEN, speed=fast, tol=0.01, curve=0.04),
             Segment("descend", at_handle, OPEN, speed=slow, tol=0.004),
             Segment("grasp", at_handle, CLOSE, speed=slow, dwell=float(r.uniform(0.4, 0.7))),
@@ -67,3 +67,7 @@ class DrawerOpenExpert(ScriptedExpert):
             Segment("release", pulled, OPEN, speed=slow, dwell=float(r.uniform(0.3, 0.5)), timeout=0.5, track=False),
             Segment("lift_away", lifted_away, OPEN, speed=slow, tol=0.02, timeout=1.0, track=False),
         ]
+        # Taking over with the bar already between closed fingers (they read ~0.8 on it, ~1 on nothing): pull.
+        grip = task.gripper_state()
+        holding = 0.5 < grip < 0.95 and float(np.linalg.norm(task.ee_pose()[:3] - at_handle(task)[:3])) < 0.02
+        return segments[3:] if holding else segments

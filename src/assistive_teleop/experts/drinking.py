@@ -113,5 +113,6 @@ class DrinkingExpert(ScriptedExpert):
             Segment("offer", at_mouth, CLOSE, speed=slow * 0.6, tol=0.004, timeout=0.5),
             Segment("hold", at_mouth, CLOSE, speed=slow * 0.6, dwell=2.0, timeout=0.5),
         ]
-        holding = t.gripper_state() > 0.3 and float(np.linalg.norm(t.ee_pose()[:3] - t.mug_pose()[:3])) < 0.05
+        # Closed on the mug the fingers read about 0.2 (it is wide), closed on nothing 1.
+        holding = t.gripper_state() > 0.1 and float(np.linalg.norm(t.ee_pose()[:3] - t.mug_pose()[:3])) < 0.05
         return serve if holding else pick + serve

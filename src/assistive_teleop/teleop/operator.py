@@ -6,6 +6,11 @@ or when progress stalls (the arm frozen, or holding the object and not moving on
 task's scripted expert for a short nudge and hands control back to the model, which resumes from the real
 past. Every step carries ``action_mode`` 0 (robot) or 1 (human).
 
+The person is there to get a demonstration collected (paper §4.2: assistive success is completing the
+demonstration), so it also keeps an eye on the clock: when the time left in the episode comes close to what
+it would need to finish by hand, it takes over and finishes, and it does the same after ``give_up_after``
+interventions.
+
 The thresholds are parameters (``OperatorConfig``), set from the training seeds' behaviour, never tuned on
 evaluation seeds.
 """
@@ -22,7 +27,7 @@ from numpy.typing import NDArray
 from assistive_teleop import spec
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.errors import ConfigError
-from assistive_teleop.experts.base import ScriptedExpert
+from assistive_teleop.experts.base import ScriptedExpert, Segment
 from assistive_teleop.experts.rollout import EpisodeRecorder
 from assistive_teleop.forecast.forecaster import Forecast
 from assistive_teleop.forecast.rollout import ForecastController
@@ -40,6 +45,10 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
+# A gripper reading above this: the fingers closed on nothing. Closed on the tasks' objects the expert's grip
+# reads at most 0.91 (the bowl's rim), measured on training seeds 0-2 of every task.
+CLOSED_ON_NOTHING = 0.97
+
 # The table-top workspace a forecast must stay in (world frame, metres); robosuite tables sit at z = 0.8.
 WORKSPACE_LOW = np.array([-0.45, -0.55, 0.78])
 WORKSPACE_HIGH = np.array([0.45, 0.55, 1.45])
@@ -51,7 +60,9 @@ class OperatorConfig:
 
     Attributes:
         grasp_tolerance: m; a forecast close command whose predicted end-effector position is farther than
-            this (plus half the object's largest extent) from the object in slot 0 is a grasp 'on nothing'.
+            this (plus half the largest extent of the object in slot 0) from where the operator's expert would
+            grasp from the current scene is a grasp 'on nothing'. A close command while the hand was already
+            commanded closed is holding, not grasping.
         lookahead_steps: how far into the forecast the operator reads, for that grasp and for leaving the
             workspace (a person reads the near future most carefully).
         stall_window_s, stall_distance: the arm moved less than ``stall_distance`` (m) in ``stall_window_s``.
@@ -59,11 +70,18 @@ class OperatorConfig:
             for this long while the robot drove: it is wandering, not working.
         nudge_s, max_nudge_s: one intervention lasts at least ``nudge_s`` and until the expert has carried out
             the next gripper change of its plan (the grasp, or the release) — a person nudges past the hard
-            part, then hands back — but no longer than ``max_nudge_s``.
+            part, then hands back — but no longer than ``max_nudge_s``. When that change was the plan's last
+            (the object is placed and let go) the person does not hand back for the retreat: it finishes.
         cooldown_s: after a hand-back, forecast-based take-overs wait this long (stalls still count).
         workspace_low, workspace_high: a forecast target outside this box is 'leaving the workspace'.
         give_up_after: after this many interventions the operator finishes the episode itself, as a person
             would rather than fight the model.
+        deadline_factor, deadline_slack_s: the operator takes over for good once the steps left in the episode
+            are fewer than ``deadline_factor`` x its expert's estimate of the time to finish from here
+            (``ScriptedExpert.duration_s``) + ``deadline_slack_s``. Set from the experts' own episodes on
+            training seeds 0-4, not on evaluation seeds: there the real time to finish, read every 2 s, was
+            0.65-0.79 of the estimate (median) on six tasks and 1.15 on itch_scratch, at most 1.33 (1.70 on
+            itch_scratch). ``deadline_factor=0`` turns the deadline off.
     """
 
     grasp_tolerance: float = 0.03
@@ -77,11 +95,15 @@ class OperatorConfig:
     workspace_low: tuple[float, float, float] = tuple(WORKSPACE_LOW)
     workspace_high: tuple[float, float, float] = tuple(WORKSPACE_HIGH)
     give_up_after: int = 4
+    deadline_factor: float = 1.25
+    deadline_slack_s: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("grasp_tolerance", "stall_window_s", "stall_distance", "nudge_s"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"OperatorConfig.{name} must be positive, got {getattr(self, name)}")
+        if self.deadline_factor < 0 or self.deadline_slack_s < 0:
+            raise ConfigError("OperatorConfig.deadline_factor and deadline_slack_s must be >= 0")
         if self.lookahead_steps < 1 or self.give_up_after < 1:
             raise ConfigError("OperatorConfig.lookahead_steps and give_up_after must be >= 1")
 
@@ -91,6 +113,7 @@ class TakeoverReason:
     LEAVES_WORKSPACE = "forecast leaves the workspace"
     STALL = "no progress"
     HELP = "robot asked for help"
+    DEADLINE = "time running out"
 
 
 @dataclass
@@ -114,10 +137,19 @@ class SimulatedOperator:
     _nudge_left: int = 0
     _nudge_steps: int = 0
     _milestone_segment: int = 0
+    _last_milestone: bool = False
     _cooldown: int = 0
     _positions: deque[FloatArray] = field(default_factory=deque)
     _best_remaining: int = 1 << 30
     _since_progress: int = 0
+    _steps: int = 0
+    _finishing: bool = False
+    last_command: float = 0.0  # the gripper command executed last step (the hand starts open)
+
+    @property
+    def finishing(self) -> bool:
+        """The operator has taken over for good (the deadline, or ``give_up_after`` interventions)."""
+        return self._finishing
 
     def reset(self) -> None:
         self.in_control = False
@@ -127,38 +159,67 @@ class SimulatedOperator:
         self._nudge_left = self._cooldown = 0
         self._positions = deque(maxlen=int(self.config.stall_window_s * CONTROL_FREQ))
         self._best_remaining, self._since_progress = 1 << 30, 0
+        self._steps, self._finishing, self.last_command = 0, False, 0.0
 
     # ---- judging a forecast -----------------------------------------------------------------------------------
 
-    def judge(self, forecast: Forecast, steps_into_forecast: int = 0) -> str | None:
-        """Why this forecast is wrong, or None if it looks fine. Only the part not yet executed is read."""
+    def judge(self, forecast: Forecast, steps_into_forecast: int = 0, plan: list[Segment] | None = None) -> str | None:
+        """Why this forecast is wrong, or None if it looks fine. Only the part not yet executed is read.
+
+        ``plan``: what the expert would do from the current scene (``_fresh_plan``); it says where a person
+        would grasp. Built here when not given.
+        """
         cfg = self.config
         actions = forecast.actions[steps_into_forecast:]
         low, high = np.asarray(cfg.workspace_low), np.asarray(cfg.workspace_high)
         targets = actions[: cfg.lookahead_steps, :3]  # the near future, which a person reads
         if np.any(targets < low) or np.any(targets > high):
             return TakeoverReason.LEAVES_WORKSPACE
-        # The first predicted open -> close command switch (or an immediate close while the hand is open):
-        # where will the hand be when the fingers close?
+        # The first predicted open -> close command switch, counting from the command executed last (an
+        # immediate close while the hand was commanded open is a switch too): where will the hand be when
+        # the fingers close, against where the person would grasp?
         near = actions[: cfg.lookahead_steps]
-        cmd = near[:, 7] > 0.5
-        switches = np.nonzero(cmd[1:] & ~cmd[:-1])[0] + 1
-        if cmd[0] and self.task.gripper_state() < 0.3:
-            switches = np.concatenate([[0], switches])
-        if len(switches):
-            k = int(switches[0])
-            obj = self.task.entity_poses()[0]
-            reach = cfg.grasp_tolerance + 0.5 * float(np.max(self.task.spec.entity_extents[0]))
-            if float(np.linalg.norm(near[k, :3] - obj[:3])) > reach:
-                return TakeoverReason.BAD_GRASP
+        cmd = np.concatenate([[self.last_command > 0.5], near[:, 7] > 0.5])
+        switches = np.nonzero(cmd[1:] & ~cmd[:-1])[0]
+        if not len(switches):
+            return None
+        grasp = self._grasp_point(self._fresh_plan()[1] if plan is None else plan)
+        if grasp is None:  # the plan from here grasps nothing (e.g. the object is already in hand)
+            return None
+        reach = cfg.grasp_tolerance + 0.5 * float(np.max(self.task.spec.entity_extents[0]))
+        if float(np.linalg.norm(near[int(switches[0]), :3] - grasp)) > reach:
+            return TakeoverReason.BAD_GRASP
         return None
 
-    def _progress_stalled(self) -> bool:
+    def _grasp_point(self, plan: list[Segment]) -> FloatArray | None:
+        """Where the expert's plan from here first closes the hand after it was open, or None."""
+        prev = self.last_command
+        for seg in plan:
+            if seg.gripper > 0.5 and prev <= 0.5:
+                return np.asarray(seg.goal(self.task)[:3], dtype=np.float64)
+            prev = seg.gripper
+        return None
+
+    def _fresh_plan(self) -> tuple[ScriptedExpert, list[Segment]]:
+        """A throwaway planner with the expert's style and its plan from the current scene.
+
+        The planner has its own generator, so judging never perturbs the expert's style draws.
+        """
+        planner = type(self.expert)(rng=0, style=self.expert.style)
+        return planner, planner.plan(self.task)
+
+    def _deadline(self, planner: ScriptedExpert, plan: list[Segment]) -> bool:
+        """The steps left are fewer than the (padded) time the expert needs to finish ``plan``."""
+        cfg = self.config
+        if cfg.deadline_factor <= 0:
+            return False
+        need_s = cfg.deadline_factor * planner.duration_s(self.task, plan) + cfg.deadline_slack_s
+        return self.task.horizon - self._steps <= need_s * CONTROL_FREQ
+
+    def _progress_stalled(self, plan: list[Segment]) -> bool:
         """The plan from here has not got shorter for ``progress_timeout_s`` of robot control."""
-        # A throwaway planner with its own generator, so judging never perturbs the expert's style draws.
-        remaining = len(type(self.expert)(rng=0, style=self.expert.style).plan(self.task))
-        if remaining < self._best_remaining:
-            self._best_remaining, self._since_progress = remaining, 0
+        if len(plan) < self._best_remaining:
+            self._best_remaining, self._since_progress = len(plan), 0
         else:
             self._since_progress += 1
         return self._since_progress > self.config.progress_timeout_s * CONTROL_FREQ
@@ -174,50 +235,85 @@ class SimulatedOperator:
 
     def step(self, controller: ForecastController) -> tuple[FloatArray, int]:
         """The action for this step and who chose it (spec.ActionMode.ROBOT or HUMAN)."""
-        task = self.task
-        self._positions.append(task.ee_pose()[:3])
-        if self.in_control:
-            action = self.expert.act(task)
-            self._nudge_left -= 1
-            self._nudge_steps += 1
-            milestone = self.expert.segments_done > self._milestone_segment
-            long_enough = self._nudge_left <= 0 and milestone
-            too_long = self._nudge_steps >= self.config.max_nudge_s * CONTROL_FREQ
-            if (long_enough or too_long) and self.interventions < self.config.give_up_after:
-                self.in_control = False  # hand back: the forecast resumes from the real past
-                self._cooldown = int(self.config.cooldown_s * CONTROL_FREQ)
-                self._positions.clear()
-                controller.replan()
-            return action, spec.ActionMode.HUMAN
+        self._positions.append(self.task.ee_pose()[:3])
+        self._steps += 1
+        if not self.in_control:
+            reason = self._watch(controller)
+            if reason is None:
+                action = controller.act(self.task)
+                self.last_command = float(action[7])
+                return action, spec.ActionMode.ROBOT
+            self._take_over(reason)
+        action = self._drive(controller)
+        self.last_command = float(action[7])
+        return action, spec.ActionMode.HUMAN
+
+    def _watch(self, controller: ForecastController) -> str | None:
+        """While the robot drives: the reason to take over now, or None."""
         frozen = self._stalled()
-        wandering = self._progress_stalled()  # evaluated every step: it keeps the progress clock
+        planner, plan = self._fresh_plan()
+        wandering = self._progress_stalled(plan)  # evaluated every step: it keeps the progress clock
         reason: str | None = TakeoverReason.STALL if frozen or wandering else None
+        if self._deadline(planner, plan):
+            reason, self._finishing = TakeoverReason.DEADLINE, True
         if reason is None and self._cooldown <= 0 and len(controller.history) > 0:
             f = controller.forecast()
             k = len(controller.history) - f.start_step
-            reason = self.judge(f, k)
+            reason = self.judge(f, k, plan)
             if self.ask_for_help is not None and self.ask_for_help.asks(f, k):
                 self.help_requests += 1
                 reason = reason or TakeoverReason.HELP  # the operator's own reason, if it had one, comes first
         self._cooldown -= 1
-        if reason is not None:
-            self._take_over(reason)
-            return self.step(controller)
-        return controller.act(task), spec.ActionMode.ROBOT
+        return reason
+
+    def _drive(self, controller: ForecastController) -> FloatArray:
+        """While the person drives: the expert's action; hands back once the nudge is done."""
+        if self._lost_grip():  # a person who sees the object slip out goes back and grasps it again
+            self._replan()
+        action = self.expert.act(self.task)
+        self._nudge_left -= 1
+        self._nudge_steps += 1
+        milestone = self.expert.segments_done > self._milestone_segment
+        long_enough = self._nudge_left <= 0 and milestone
+        too_long = self._nudge_steps >= self.config.max_nudge_s * CONTROL_FREQ
+        if long_enough and self._last_milestone:
+            self._finishing = True  # the object is placed and let go: nothing is left to hand back
+        if (long_enough or too_long) and not self._finishing and self._deadline(*self._fresh_plan()):
+            self._finishing = True  # no time left to hand back: the person finishes what it started
+        if (long_enough or too_long) and not self._finishing:
+            self.in_control = False  # hand back: the forecast resumes from the real past
+            self._cooldown = int(self.config.cooldown_s * CONTROL_FREQ)
+            self._positions.clear()
+            controller.replan()
+        return action
 
     def _take_over(self, reason: str) -> None:
         self.in_control = True
         self.interventions += 1
         self.reasons.append(reason)
+        self._finishing = self._finishing or self.interventions >= self.config.give_up_after
         self._nudge_left = int(self.config.nudge_s * CONTROL_FREQ)
         self._nudge_steps = 0
-        self.expert.reset(self.task)  # re-plan from the scene as it is now
-        # A person nudges past the hard part: through the plan's next gripper change (the grasp, or the release).
-        segs = self.expert.segments
-        changes = [i for i in range(1, len(segs)) if segs[i].gripper != segs[0].gripper]
-        self._milestone_segment = changes[0] if changes else len(segs) - 1
+        self._replan()
         self._positions.clear()
         self._since_progress = 0
+
+    def _replan(self) -> None:
+        """The expert re-plans from the scene as it is now; the nudge lasts through the plan's next gripper
+        change (the grasp, or the release): a person nudges past the hard part."""
+        self.expert.reset(self.task)
+        segs = self.expert.segments
+        changes = [i for i in range(1, len(segs)) if segs[i].gripper != segs[i - 1].gripper]
+        self._milestone_segment = changes[0] if changes else len(segs) - 1
+        # Past the plan's last gripper change (the release) only the retreat is left: the person finishes.
+        self._last_milestone = len(changes) <= 1
+
+    def _lost_grip(self) -> bool:
+        """The expert is carrying (a closed segment after a closed one) but the fingers closed on nothing."""
+        segs, k = self.expert.segments, self.expert.segments_done
+        if k >= len(segs) or segs[k].gripper <= 0.5 or (k > 0 and segs[k - 1].gripper <= 0.5):
+            return False
+        return self.task.gripper_state() > CLOSED_ON_NOTHING
 
 
 @dataclass(frozen=True)
