@@ -123,6 +123,25 @@ def test_operator_taking_over_with_the_block_in_hand_places_it_and_finishes(task
     assert task.success() and op.finishing
 
 
+def test_operator_grasps_again_when_the_object_slips_out_of_the_hand(task, tiny_checkpoint):
+    task.reset(16)
+    carrier = make_expert("stack", 16)
+    carrier.reset(task)
+    while carrier.phase != "carry":
+        task.step(carrier.act(task))
+    op = SimulatedOperator(task, make_expert("stack", 17), OperatorConfig())
+    op.reset()
+    op._take_over(TakeoverReason.STALL)
+    assert op.expert.segments[0].gripper > 0.5  # carrying
+    hold = task.hold_action()
+    for cmd in [0.0] * 15 + [1.0] * 25:  # the block drops, then the fingers close on nothing
+        hold[7] = cmd
+        task.step(hold)
+    assert task.gripper_state() > 0.95
+    op.step(ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10))
+    assert op.in_control and op.expert.segments[0].gripper < 0.5  # re-planned: open, approach, grasp again
+
+
 def test_assisted_episode_records_both_modes_and_counts_manual_time(task, tiny_checkpoint):
     # A 12-step-trained model cannot stack: the operator must step in, and every step says who drove.
     ctl = ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10)

@@ -45,9 +45,9 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-# A gripper reading above this: the fingers closed on nothing. Closed on the tasks' objects the expert's grip
-# reads at most 0.91 (the bowl's rim), measured on training seeds 0-2 of every task.
-CLOSED_ON_NOTHING = 0.97
+# A gripper reading above this: the fingers closed on nothing (they read 0.97-0.99 then). Closed on the tasks'
+# objects the grip reads at most 0.91 (the bowl's rim), measured on training seeds 0-2 of every task.
+CLOSED_ON_NOTHING = 0.95
 
 # The table-top workspace a forecast must stay in (world frame, metres); robosuite tables sit at z = 0.8.
 WORKSPACE_LOW = np.array([-0.45, -0.55, 0.78])
