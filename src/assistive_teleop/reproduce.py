@@ -68,7 +68,7 @@ class ReproduceCommand:
     pretrain_min: float | None = None
     """Pretraining time budget in minutes (default: 35 for cpu, 2880 for paper)."""
     finetune_min: float | None = None
-    """Per-model fine-tuning / scratch time budget in minutes (default: 6 for cpu, 240 for paper)."""
+    """Per-model fine-tuning / scratch time budget in minutes (default: 12 for cpu, 240 for paper)."""
     eval_episodes: int = 50
     ship_to: Path = Path("checkpoints")
     """Where stage ``ship`` puts each task's model (as <ship_to>/<preset>/<task>)."""
@@ -76,7 +76,7 @@ class ReproduceCommand:
 
 def _budgets(cmd: ReproduceCommand) -> tuple[float, float]:
     pre = cmd.pretrain_min if cmd.pretrain_min is not None else (35.0 if cmd.preset == "cpu" else 2880.0)
-    ft = cmd.finetune_min if cmd.finetune_min is not None else (6.0 if cmd.preset == "cpu" else 240.0)
+    ft = cmd.finetune_min if cmd.finetune_min is not None else (12.0 if cmd.preset == "cpu" else 240.0)
     return pre, ft
 
 
