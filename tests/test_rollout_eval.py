@@ -101,19 +101,25 @@ def test_operator_finishes_the_episode_itself_when_time_runs_out(task, tiny_chec
     assert TakeoverReason.DEADLINE not in off.reasons and not off.success
 
 
-def test_operator_taking_over_with_the_block_in_hand_places_it_and_finishes(task, tiny_checkpoint):
-    # A take-over during the carry nudges through the release, the plan's last gripper change; with only
-    # the retreat left a person does not hand back, so the operator finishes the episode.
-    task.reset(14)
-    carrier = make_expert("stack", 14)
+def _operator_in_control_while_carrying(task, seed: int) -> SimulatedOperator:
+    """The expert of ``seed`` carries the blue block; then an operator (seed + 1) takes over from there."""
+    task.reset(seed)
+    carrier = make_expert("stack", seed)
     carrier.reset(task)
     while carrier.phase != "carry":
         task.step(carrier.act(task))
-    ctl = ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10)
-    op = SimulatedOperator(task, make_expert("stack", 15), OperatorConfig())
+    op = SimulatedOperator(task, make_expert("stack", seed + 1), OperatorConfig())
     op.reset()
     op._take_over(TakeoverReason.STALL)
+    return op
+
+
+def test_operator_taking_over_with_the_block_in_hand_places_it_and_finishes(task, tiny_checkpoint):
+    # A take-over during the carry nudges through the release, the plan's last gripper change; with only
+    # the retreat left a person does not hand back, so the operator finishes the episode.
+    op = _operator_in_control_while_carrying(task, seed=14)
     assert op.expert.segments[0].gripper > 0.5  # the re-plan keeps the block in hand
+    ctl = ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10)
     for _ in range(task.horizon):
         action, mode = op.step(ctl)
         assert mode == spec.ActionMode.HUMAN
@@ -124,14 +130,7 @@ def test_operator_taking_over_with_the_block_in_hand_places_it_and_finishes(task
 
 
 def test_operator_grasps_again_when_the_object_slips_out_of_the_hand(task, tiny_checkpoint):
-    task.reset(16)
-    carrier = make_expert("stack", 16)
-    carrier.reset(task)
-    while carrier.phase != "carry":
-        task.step(carrier.act(task))
-    op = SimulatedOperator(task, make_expert("stack", 17), OperatorConfig())
-    op.reset()
-    op._take_over(TakeoverReason.STALL)
+    op = _operator_in_control_while_carrying(task, seed=16)
     assert op.expert.segments[0].gripper > 0.5  # carrying
     hold = task.hold_action()
     for cmd in [0.0] * 15 + [1.0] * 25:  # the block drops, then the fingers close on nothing
