@@ -20,11 +20,14 @@ from assistive_teleop import geometry as geo
 from assistive_teleop import spec
 from assistive_teleop.sim.base import CONTROL_FREQ, Task
 
-__all__ = ["CLOSE", "OPEN", "ExpertStyle", "ScriptedExpert", "Segment", "down_grasp_quat"]
+__all__ = ["CLOSE", "CLOSED_ON_NOTHING", "OPEN", "ExpertStyle", "ScriptedExpert", "Segment", "down_grasp_quat"]
 
 FloatArray = NDArray[np.float64]
 DT = 1.0 / CONTROL_FREQ
 OPEN, CLOSE = 0.0, 1.0
+# A gripper reading above this: the fingers closed on nothing (they read 0.97-0.99 then). Closed on the tasks'
+# objects the grip reads at most 0.91 (the bowl's rim), measured on training seeds 0-2 of every task.
+CLOSED_ON_NOTHING = 0.95
 
 
 @dataclass
@@ -99,16 +102,15 @@ class ScriptedExpert(ABC):
         self._speed = 0.0
         self._start_segment(task, 0)
 
-    def duration_s(self, task: Task, segments: list[Segment] | None = None) -> float:
-        """About how long ``segments`` (default: a fresh plan from the current scene) take this expert.
+    def duration_s(self, task: Task, segments: list[Segment]) -> float:
+        """About how long ``segments`` (a plan from the current scene) take this expert, in seconds.
 
         Each segment: its path from the previous goal at this expert's cruise speed, plus its dwell. Goals are
         read from the scene as it is now, so the estimate is rough once objects will have moved; the operator
         uses it with a safety factor.
         """
-        segs = self.plan(task) if segments is None else segments
         pos, total = task.ee_pose()[:3], 0.0
-        for seg in segs:
+        for seg in segments:
             goal = seg.goal(task)[:3]
             total += float(np.linalg.norm(goal - pos)) / (seg.speed * self.style.tempo) + seg.dwell
             pos = goal

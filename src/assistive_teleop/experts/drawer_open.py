@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from assistive_teleop.experts.base import CLOSE, OPEN, ScriptedExpert, Segment, down_grasp_quat
+from assistive_teleop.experts.base import CLOSE, CLOSED_ON_NOTHING, OPEN, ScriptedExpert, Segment, down_grasp_quat
 from assistive_teleop.sim.base import FloatArray, Task
 from assistive_teleop.sim.cabinet import HANDLE_HALF_LEN, CabinetTask
 from assistive_teleop.sim.drawer_open import OPEN_THRESHOLD
@@ -67,7 +67,9 @@ class DrawerOpenExpert(ScriptedExpert):
             Segment("release", pulled, OPEN, speed=slow, dwell=float(r.uniform(0.3, 0.5)), timeout=0.5, track=False),
             Segment("lift_away", lifted_away, OPEN, speed=slow, tol=0.02, timeout=1.0, track=False),
         ]
-        # Taking over with the bar already between closed fingers (they read ~0.8 on it, ~1 on nothing): pull.
+        # Taking over with the bar already between closed fingers (they read ~0.8 on it): pull.
         grip = task.gripper_state()
-        holding = 0.5 < grip < 0.95 and float(np.linalg.norm(task.ee_pose()[:3] - at_handle(task)[:3])) < 0.02
+        holding = (
+            0.5 < grip < CLOSED_ON_NOTHING and float(np.linalg.norm(task.ee_pose()[:3] - at_handle(task)[:3])) < 0.02
+        )
         return segments[3:] if holding else segments

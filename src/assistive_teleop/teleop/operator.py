@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from assistive_teleop import spec
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.errors import ConfigError
-from assistive_teleop.experts.base import ScriptedExpert, Segment
+from assistive_teleop.experts.base import CLOSED_ON_NOTHING, ScriptedExpert, Segment
 from assistive_teleop.experts.rollout import EpisodeRecorder
 from assistive_teleop.forecast.forecaster import Forecast
 from assistive_teleop.forecast.rollout import ForecastController
@@ -44,10 +44,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-# A gripper reading above this: the fingers closed on nothing (they read 0.97-0.99 then). Closed on the tasks'
-# objects the grip reads at most 0.91 (the bowl's rim), measured on training seeds 0-2 of every task.
-CLOSED_ON_NOTHING = 0.95
 
 # The table-top workspace a forecast must stay in (world frame, metres); robosuite tables sit at z = 0.8.
 WORKSPACE_LOW = np.array([-0.45, -0.55, 0.78])
@@ -183,7 +179,7 @@ class SimulatedOperator:
         switches = np.nonzero(cmd[1:] & ~cmd[:-1])[0]
         if not len(switches):
             return None
-        grasp = self._grasp_point(self._fresh_plan()[1] if plan is None else plan)
+        grasp = self._grasp_point(self._fresh_plan() if plan is None else plan)
         if grasp is None:  # the plan from here grasps nothing (e.g. the object is already in hand)
             return None
         reach = cfg.grasp_tolerance + 0.5 * float(np.max(self.task.spec.entity_extents[0]))
@@ -200,20 +196,19 @@ class SimulatedOperator:
             prev = seg.gripper
         return None
 
-    def _fresh_plan(self) -> tuple[ScriptedExpert, list[Segment]]:
-        """A throwaway planner with the expert's style and its plan from the current scene.
+    def _fresh_plan(self) -> list[Segment]:
+        """What the expert would do from the current scene, planned by a throwaway planner of its style.
 
         The planner has its own generator, so judging never perturbs the expert's style draws.
         """
-        planner = type(self.expert)(rng=0, style=self.expert.style)
-        return planner, planner.plan(self.task)
+        return type(self.expert)(rng=0, style=self.expert.style).plan(self.task)
 
-    def _deadline(self, planner: ScriptedExpert, plan: list[Segment]) -> bool:
+    def _deadline(self, plan: list[Segment]) -> bool:
         """The steps left are fewer than the (padded) time the expert needs to finish ``plan``."""
         cfg = self.config
         if cfg.deadline_factor <= 0:
             return False
-        need_s = cfg.deadline_factor * planner.duration_s(self.task, plan) + cfg.deadline_slack_s
+        need_s = cfg.deadline_factor * self.expert.duration_s(self.task, plan) + cfg.deadline_slack_s
         return self.task.horizon - self._steps <= need_s * CONTROL_FREQ
 
     def _progress_stalled(self, plan: list[Segment]) -> bool:
@@ -251,10 +246,10 @@ class SimulatedOperator:
     def _watch(self, controller: ForecastController) -> str | None:
         """While the robot drives: the reason to take over now, or None."""
         frozen = self._stalled()
-        planner, plan = self._fresh_plan()
+        plan = self._fresh_plan()
         wandering = self._progress_stalled(plan)  # evaluated every step: it keeps the progress clock
         reason: str | None = TakeoverReason.STALL if frozen or wandering else None
-        if self._deadline(planner, plan):
+        if self._deadline(plan):
             reason, self._finishing = TakeoverReason.DEADLINE, True
         if reason is None and self._cooldown <= 0 and len(controller.history) > 0:
             f = controller.forecast()
@@ -276,11 +271,13 @@ class SimulatedOperator:
         milestone = self.expert.segments_done > self._milestone_segment
         long_enough = self._nudge_left <= 0 and milestone
         too_long = self._nudge_steps >= self.config.max_nudge_s * CONTROL_FREQ
-        if long_enough and self._last_milestone:
-            self._finishing = True  # the object is placed and let go: nothing is left to hand back
-        if (long_enough or too_long) and not self._finishing and self._deadline(*self._fresh_plan()):
-            self._finishing = True  # no time left to hand back: the person finishes what it started
-        if (long_enough or too_long) and not self._finishing:
+        if not (long_enough or too_long) or self._finishing:
+            return action
+        # Finish instead of handing back when the object is placed and let go (only the retreat is left), or
+        # when there is no time left to hand back.
+        if (long_enough and self._last_milestone) or self._deadline(self._fresh_plan()):
+            self._finishing = True
+        else:
             self.in_control = False  # hand back: the forecast resumes from the real past
             self._cooldown = int(self.config.cooldown_s * CONTROL_FREQ)
             self._positions.clear()
