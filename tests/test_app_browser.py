@@ -28,9 +28,13 @@ from assistive_teleop.ui.app import GIZMO_SCALE, TeleopApp
 from assistive_teleop.ui.scene import xyzw
 
 CHROMIUM = "/usr/bin/chromium"
+# A developer without Chromium skips this test; CI (.ci/run sets ASSISTIVE_TELEOP_REQUIRE_BROWSER=1) must not.
+REQUIRE_BROWSER = os.environ.get("ASSISTIVE_TELEOP_REQUIRE_BROWSER") == "1"
 pytestmark = [
     pytest.mark.browser,
-    pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="needs Debian's chromium at /usr/bin/chromium"),
+    pytest.mark.skipif(
+        not Path(CHROMIUM).exists() and not REQUIRE_BROWSER, reason="needs Debian's chromium at /usr/bin/chromium"
+    ),
 ]
 SHOTS = os.environ.get("ASSISTIVE_TELEOP_SCREENSHOTS")
 
@@ -110,6 +114,8 @@ def forecaster(tmp_path_factory, task) -> Forecaster:
 def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: Path) -> None:
     from playwright.sync_api import sync_playwright
 
+    if not Path(CHROMIUM).exists():  # only reached when CI requires the browser test
+        pytest.fail(f"no Chromium at {CHROMIUM}: `bash scripts/bootstrap.sh --dev` installs it as root (apt-get)")
     out = tmp_path / "browser.hdf5"
     store = EpisodeStore.open(out, "a", env_args=task.env_args())
     policy = ForecastPolicy(ForecastController(forecaster, t_execute=10))
