@@ -205,6 +205,21 @@ def test_truncated_main_file_is_rebuilt_from_the_journal(tmp_path: Path) -> None
         assert sorted(f["data"]) == ["demo_0", "demo_1", "demo_2"]
 
 
+def test_unreadable_demo_link_in_the_main_file_is_repaired_from_the_journal(tmp_path: Path) -> None:
+    # What a writer killed mid-append can leave: a demo name in the main file whose object cannot be read
+    # (h5py yields None for it). Opening must not crash; the main file is brought back in step.
+    path = tmp_path / "s.hdf5"
+    with EpisodeStore.open(path, "a") as store:
+        for i in range(2):
+            store.append(make_episode(i))
+    with h5py.File(path, "a") as f:
+        f["data"]["demo_5"] = h5py.SoftLink("/data/nowhere")
+    with EpisodeStore.open(path) as store:
+        assert store.names() == ["demo_0", "demo_1"]
+    with h5py.File(path, "r") as f:
+        assert sorted(f["data"]) == ["demo_0", "demo_1"]
+
+
 WRITER = textwrap.dedent(
     """
     import sys

@@ -252,11 +252,14 @@ def _entry_of(index: int, g: h5py.Group) -> _Entry:
 
 
 def _complete_demos(data: h5py.Group) -> dict[int, h5py.Group]:
-    """Demo groups of a main file whose write finished (``num_samples`` is written last)."""
+    """Demo groups of a main file whose write finished (``num_samples`` is written last).
+
+    A link whose object cannot be read (h5py gives None, e.g. left by a writer killed mid-append) is not one.
+    """
     out = {}
     for k, g in data.items():
         m = _DEMO_RE.match(k)
-        if m and "num_samples" in g.attrs:
+        if m and g is not None and "num_samples" in g.attrs:
             out[int(m.group(1))] = g
     return out
 
@@ -452,12 +455,17 @@ class EpisodeStore:
             if not missing and not stale and int(data.attrs.get("num_demos", -1)) == len(want):
                 self._main_synced = True
                 return
-            for k in stale:  # half-written groups of a killed append
-                del data[k]
-            for index in missing:
-                self._copy_into(data, index)
-            self._write_index(data, f)
-            f.flush()
+            try:
+                for k in stale:  # half-written groups of a killed append
+                    del data[k]
+                for index in missing:
+                    self._copy_into(data, index)
+                self._write_index(data, f)
+                f.flush()
+            except (OSError, KeyError, RuntimeError):  # a main file too damaged to patch: write it afresh
+                f.close()
+                self._rebuild_main()
+                return
         finally:
             if f.id.valid:
                 f.close()
