@@ -13,13 +13,16 @@ from assistive_teleop.forecast import Forecast
 TRAIN_SEEDS = (0, 1, 2)
 
 
-def forecast_through(points: np.ndarray, close_at: int) -> Forecast:
-    """A hand-made forecast whose targets follow ``points`` and whose gripper closes from ``close_at`` on."""
+def forecast_through(points: np.ndarray, close_at: int, open_at: int | None = None) -> Forecast:
+    """A hand-made forecast whose targets follow ``points`` and whose gripper closes from ``close_at`` on
+    (and opens again from ``open_at`` on, if given)."""
     n = len(points)
     actions = np.zeros((n, spec.ACTION_DIM))
     actions[:, :3] = points
     actions[:, 3:7] = [1.0, 0.0, 0.0, 0.0]
     actions[close_at:, 7] = 1.0
+    if open_at is not None:
+        actions[open_at:, 7] = 0.0
     states = np.zeros((n, spec.STATE_DIM))
     states[:, :3] = points
     return Forecast(states, actions, np.zeros(n), actions[:, 7].copy(), start_step=0, past_steps=1, latency_s=0.0)

@@ -101,8 +101,8 @@ def test_operator_finishes_the_episode_itself_when_time_runs_out(task, tiny_chec
     assert TakeoverReason.DEADLINE not in off.reasons and not off.success
 
 
-def _operator_in_control_while_carrying(task, seed: int) -> SimulatedOperator:
-    """The expert of ``seed`` carries the blue block; then an operator (seed + 1) takes over from there."""
+def _operator_watching_a_carry(task, seed: int) -> SimulatedOperator:
+    """The expert of ``seed`` carries the blue block; an operator (seed + 1) watches from there."""
     task.reset(seed)
     carrier = make_expert("stack", seed)
     carrier.reset(task)
@@ -110,8 +110,29 @@ def _operator_in_control_while_carrying(task, seed: int) -> SimulatedOperator:
         task.step(carrier.act(task))
     op = SimulatedOperator(task, make_expert("stack", seed + 1), OperatorConfig())
     op.reset()
+    op.last_command = 1.0  # the hand is commanded closed on the block
+    return op
+
+
+def _operator_in_control_while_carrying(task, seed: int) -> SimulatedOperator:
+    """The expert of ``seed`` carries the blue block; then an operator (seed + 1) takes over from there."""
+    op = _operator_watching_a_carry(task, seed)
     op._take_over(TakeoverReason.STALL)
     return op
+
+
+def test_operator_takes_over_on_a_release_away_from_the_goal_and_not_on_one_over_it(task):
+    op = _operator_watching_a_carry(task, seed=15)
+    ee, blue, orange = task.ee_pose()[:3], task.entity_poses()[0][:3], task.entity_poses()[1][:3]
+    # Over the orange block, with the blue one held as it is now, resting on the orange one's top.
+    place = orange + (ee - blue) + np.array([0.0, 0.0, 0.045 + 0.005])
+    carry = np.linspace(ee, place, 30)
+    assert op.judge(forecast_through(carry, close_at=0, open_at=29)) is None
+    assert op.judge(forecast_through(carry, close_at=0)) is None  # still carrying at the horizon read
+    assert op.judge(forecast_through(carry, close_at=0, open_at=5)) == TakeoverReason.BAD_RELEASE  # drops it
+    # The hand closed on nothing (no block in it): opening is what the person would do, not a bad release.
+    task.reset(15)
+    assert op.judge(forecast_through(carry, close_at=0, open_at=5)) is None
 
 
 def test_operator_taking_over_with_the_block_in_hand_places_it_and_finishes(task, tiny_checkpoint):

@@ -1,7 +1,8 @@
 """The simulated operator: stands in for the person in assistive mode (paper §4.2, "Assistive Tele-op").
 
 Like the paper's user it watches the *forecast*, not the future. It takes over when the forecast heads
-somewhere wrong — the predicted grasp closes away from the object, the predicted path leaves the workspace —
+somewhere wrong — the predicted grasp closes away from the object, the predicted release lets go away from the
+goal, the predicted path leaves the workspace —
 or when progress stalls (the arm frozen, or holding the object and not moving on). It then drives with the
 task's scripted expert for a short nudge and hands control back to the model, which resumes from the real
 past. Every step carries ``action_mode`` 0 (robot) or 1 (human).
@@ -58,8 +59,10 @@ class OperatorConfig:
         grasp_tolerance: m; a forecast close command whose predicted end-effector position is farther than
             this (plus half the largest extent of the object in slot 0) from where the operator's expert would
             grasp from the current scene is a grasp 'on nothing'. A close command while the hand was already
-            commanded closed is holding, not grasping.
-        lookahead_steps: how far into the forecast the operator reads, for that grasp and for leaving the
+            commanded closed is holding, not grasping. The same reach judges a forecast *release* while the
+            hand carries (the expert's plan from here starts closed): letting go farther than that from where
+            the expert would let go drops the object short of its goal.
+        lookahead_steps: how far into the forecast the operator reads, for that grasp or release and for leaving the
             workspace (a person reads the near future most carefully).
         stall_window_s, stall_distance: the arm moved less than ``stall_distance`` (m) in ``stall_window_s``.
         progress_timeout_s: the task's plan (what the expert would still have to do) has not got shorter
@@ -106,6 +109,7 @@ class OperatorConfig:
 
 class TakeoverReason:
     BAD_GRASP = "forecast grasp away from the object"
+    BAD_RELEASE = "forecast release away from the goal"
     LEAVES_WORKSPACE = "forecast leaves the workspace"
     STALL = "no progress"
     HELP = "robot asked for help"
@@ -171,21 +175,38 @@ class SimulatedOperator:
         targets = actions[: cfg.lookahead_steps, :3]  # the near future, which a person reads
         if np.any(targets < low) or np.any(targets > high):
             return TakeoverReason.LEAVES_WORKSPACE
-        # The first predicted open -> close command switch, counting from the command executed last (an
-        # immediate close while the hand was commanded open is a switch too): where will the hand be when
-        # the fingers close, against where the person would grasp?
+        # The predicted gripper command, counting from the command executed last (an immediate switch is a
+        # switch too). While the hand carries, the first open is a release; otherwise the first close is a
+        # grasp. Where will the hand be when it switches, against where the person would do it?
         near = actions[: cfg.lookahead_steps]
         cmd = np.concatenate([[self.last_command > 0.5], near[:, 7] > 0.5])
-        switches = np.nonzero(cmd[1:] & ~cmd[:-1])[0]
-        if not len(switches):
-            return None
-        grasp = self._grasp_point(self._fresh_plan() if plan is None else plan)
-        if grasp is None:  # the plan from here grasps nothing (e.g. the object is already in hand)
-            return None
+        plan = self._fresh_plan() if plan is None else plan
         reach = cfg.grasp_tolerance + 0.5 * float(np.max(self.task.spec.entity_extents[0]))
-        if float(np.linalg.norm(near[int(switches[0]), :3] - grasp)) > reach:
+        release = self._release_point(plan) if cmd[0] else None
+        if release is not None:
+            opens = np.nonzero(cmd[:-1] & ~cmd[1:])[0]
+            if len(opens) and float(np.linalg.norm(near[int(opens[0]), :3] - release)) > reach:
+                return TakeoverReason.BAD_RELEASE
+            return None
+        grasps = np.nonzero(cmd[1:] & ~cmd[:-1])[0]
+        grasp = self._grasp_point(plan) if len(grasps) else None
+        if grasp is None:  # no grasp forecast, or the plan from here grasps nothing (the object is in hand)
+            return None
+        if float(np.linalg.norm(near[int(grasps[0]), :3] - grasp)) > reach:
             return TakeoverReason.BAD_GRASP
         return None
+
+    def _release_point(self, plan: list[Segment]) -> FloatArray | None:
+        """Where the expert's plan from here lets go of what it carries, or None if it carries nothing.
+
+        The expert carries when its plan from here starts with the hand closed (it saw the object in hand).
+        """
+        if not plan or plan[0].gripper <= 0.5:
+            return None
+        for seg in plan:
+            if seg.gripper <= 0.5:
+                return np.asarray(seg.goal(self.task)[:3], dtype=np.float64)
+        return None  # it never lets go (e.g. the drinking mug is held to the mouth until the end)
 
     def _grasp_point(self, plan: list[Segment]) -> FloatArray | None:
         """Where the expert's plan from here first closes the hand after it was open, or None."""
