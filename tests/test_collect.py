@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -47,6 +48,16 @@ def test_refuses_a_store_of_another_task_and_bad_config(tmp_path: Path) -> None:
         CollectConfig(task="stack", episodes=1, seed=1, out=out, workers=0)
     with pytest.raises(ConfigError, match="episodes must be at least 1"):
         CollectConfig(task="stack", episodes=0, seed=1, out=out)
+    with pytest.raises(ConfigError, match="slips must be >= 0"):
+        CollectConfig(task="stack", episodes=1, seed=1, out=out, slips=-0.01)
+
+
+def test_slipping_expert_episodes_say_so_and_the_command_reproduces_them(tmp_path: Path) -> None:
+    cfg = CollectConfig(task="nut_round", episodes=1, seed=4, out=tmp_path / "s.hdf5", max_steps=40, slips=0.03)
+    assert "--slips 0.03" in cfg.command()
+    collect(replace(cfg, progress=False))
+    with EpisodeStore(cfg.out) as store:
+        assert store.read(store.names()[0]).attrs["expert_slips_m"] == 0.03
 
 
 @pytest.mark.slow

@@ -7,6 +7,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from assistive_teleop.errors import ConfigError
 from assistive_teleop.experts import ScriptedExpert, run_expert_episode
 from assistive_teleop.experts.nut_round import NutRoundExpert
 from assistive_teleop.experts.pick_place import PickPlaceExpert
@@ -91,6 +92,24 @@ def test_style_and_plan_vary_with_the_seed() -> None:
         c = PickPlaceExpert(rng=1)
         c.reset(task)
         assert [s.speed for s in c.segments] == [s.speed for s in a.segments]  # same seed, same person
+    finally:
+        task.close()
+
+
+def test_slips_push_the_hand_off_its_path_and_the_expert_corrects_and_succeeds() -> None:
+    task = PickPlaceTask(seed=0)
+    try:
+        plain = run_expert_episode(task, PickPlaceExpert(rng=23), 23)
+        slipping = PickPlaceExpert(rng=23, slips=0.04)
+        assert slipping.style == PickPlaceExpert(rng=23).style  # the same person, whose hand slips
+        slipped = run_expert_episode(task, slipping, 23)
+        assert plain.success and slipped.success
+        # How far each commanded position of the slipped episode is from the plain episode's path.
+        path, cmds = plain.action_vec[:, :3], slipped.action_vec[:, :3]
+        off_path = np.min(np.linalg.norm(cmds[:, None, :] - path[None, :, :], axis=-1), axis=1)
+        assert 0.015 < float(off_path.max()) < 0.06
+        with pytest.raises(ConfigError, match="slips must be >= 0"):
+            PickPlaceExpert(rng=23, slips=-0.01)
     finally:
         task.close()
 

@@ -47,6 +47,9 @@ class CollectConfig:
     """Cut episodes at this many steps (default: the task's horizon)."""
     progress: bool = True
     """Show a progress bar."""
+    slips: float = 0.0
+    """m; the expert's hand slips off its path now and then during approach and carry and the expert corrects
+    (DART-style recovery data); 0 for none. Expert demonstrations only, not the operator of assisted ones."""
     assist_checkpoint: Path | None = None
     """Collect *assisted* episodes instead: this forecaster drives and the simulated operator intervenes (per-step
     action_mode 0 robot / 1 human), as a person would in the app; for measuring continual learning."""
@@ -58,6 +61,8 @@ class CollectConfig:
             raise ConfigError(f"workers must be at least 1, got {self.workers}")
         if self.seed < 0:
             raise ConfigError(f"seed must be >= 0 (numpy seeds are non-negative), got {self.seed}")
+        if self.slips < 0:
+            raise ConfigError(f"slips must be >= 0 (metres), got {self.slips}")
         if self.max_steps is not None and self.max_steps < 1:
             raise ConfigError(f"max_steps must be at least 1, got {self.max_steps}")
 
@@ -73,6 +78,8 @@ class CollectConfig:
             args.append("--drop-failed")
         if self.max_steps is not None:
             args += ["--max-steps", str(self.max_steps)]
+        if self.slips > 0:
+            args += ["--slips", str(self.slips)]
         if self.assist_checkpoint is not None:
             args += ["--assist-checkpoint", str(self.assist_checkpoint)]
         return shlex.join(args)
@@ -98,10 +105,10 @@ def _init_worker(task: str, robot: str, first_seed: int, assist_checkpoint: str 
         _WORKER["forecaster"] = Forecaster.load(assist_checkpoint)
 
 
-def _run_seed(args: tuple[int, int | None]) -> Any:
+def _run_seed(args: tuple[int, int | None, float]) -> Any:
     from assistive_teleop.experts import make_expert, run_expert_episode
 
-    seed, max_steps = args
+    seed, max_steps, slips = args
     task = _WORKER["task"]
     t0 = time.perf_counter()
     if "forecaster" in _WORKER:
@@ -111,7 +118,9 @@ def _run_seed(args: tuple[int, int | None]) -> Any:
         operator = SimulatedOperator(task, make_expert(task.name, seed))
         episode = record_assisted_episode(task, ForecastController(_WORKER["forecaster"]), operator, seed)
     else:
-        episode = run_expert_episode(task, make_expert(task.name, seed), seed, max_steps=max_steps)
+        episode = run_expert_episode(task, make_expert(task.name, seed, slips=slips), seed, max_steps=max_steps)
+        if slips > 0:
+            episode.attrs["expert_slips_m"] = slips
     episode.attrs["wall_seconds"] = round(time.perf_counter() - t0, 3)
     return episode
 
@@ -120,7 +129,7 @@ def _episodes(cfg: CollectConfig, seeds: list[int]) -> Iterator[Any]:
     """Episodes of ``seeds`` in seed order, computed in ``cfg.workers`` processes (or in this one for W=1)."""
     if not seeds:
         return
-    jobs = [(s, cfg.max_steps) for s in seeds]
+    jobs = [(s, cfg.max_steps, cfg.slips) for s in seeds]
     init_args = (cfg.task, cfg.robot, seeds[0], None if cfg.assist_checkpoint is None else str(cfg.assist_checkpoint))
     if cfg.workers == 1:
         _init_worker(*init_args)

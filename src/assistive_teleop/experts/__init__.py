@@ -31,9 +31,10 @@ def _registry() -> dict[str, type[ScriptedExpert]]:
     }
 
 
-def make_expert(task_name: str, seed: int) -> ScriptedExpert:
-    """The scripted expert of ``task_name`` with the human-like style drawn from ``seed``."""
+def make_expert(task_name: str, seed: int, slips: float = 0.0) -> ScriptedExpert:
+    """The scripted expert of ``task_name`` with the human-like style drawn from ``seed``; ``slips`` (m) makes
+    its hand slip off its path now and then and correct (recovery data, ``ScriptedExpert``)."""
     reg = _registry()
     if task_name not in reg:
         raise TaskError(f"no scripted expert for task {task_name!r}; experts exist for {', '.join(sorted(reg))}")
-    return reg[task_name](rng=seed)
+    return reg[task_name](rng=seed, slips=slips)

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from assistive_teleop import geometry as geo
 from assistive_teleop import spec
+from assistive_teleop.errors import ConfigError
 from assistive_teleop.sim.base import CONTROL_FREQ, Task
 
 __all__ = ["CLOSE", "CLOSED_ON_NOTHING", "OPEN", "ExpertStyle", "ScriptedExpert", "Segment", "down_grasp_quat"]
@@ -28,6 +29,10 @@ OPEN, CLOSE = 0.0, 1.0
 # A gripper reading above this: the fingers closed on nothing (they read 0.97-0.99 then). Closed on the tasks'
 # objects the grip reads at most 0.91 (the bowl's rim), measured on training seeds 0-2 of every task.
 CLOSED_ON_NOTHING = 0.95
+# Slips of the hand for recovery data (``ScriptedExpert(slips=...)``): how often per second of free-space
+# motion, and over how long each pushes the hand off its path.
+SLIP_RATE = 0.5
+SLIP_S = 0.4
 
 
 @dataclass
@@ -82,9 +87,20 @@ class _Progress:
 class ScriptedExpert(ABC):
     """Base class: subclasses implement ``plan(task)``; ``act(task)`` streams smooth absolute targets."""
 
-    def __init__(self, rng: np.random.Generator | int = 0, style: ExpertStyle | None = None) -> None:
+    def __init__(self, rng: np.random.Generator | int = 0, style: ExpertStyle | None = None, slips: float = 0.0) -> None:
+        """``slips``: m, the size of the hand's slips during free-space moves (0: none). A slip pushes the
+        commanded hand off its path over ``SLIP_S``, about ``SLIP_RATE`` times per second of approach or carry
+        (segments with a ``curve``), and the expert then corrects from wherever the hand is: DART-style
+        recovery data (Laskey et al. 2017) for a model that must react, not replay. Slips have their own
+        generator, so an expert without them draws exactly what it drew before they existed."""
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self.style = style if style is not None else ExpertStyle.draw(self.rng)
+        if slips < 0:
+            raise ConfigError(f"slips must be >= 0 (metres), got {slips}")
+        self.slips = slips
+        self._slip_rng = np.random.default_rng(self.rng.integers(1 << 31)) if slips > 0 else None
+        self._slip_left = 0
+        self._slip_velocity = np.zeros(3)
         self.segments: list[Segment] = []
         self._p = _Progress()
         self._cmd: FloatArray | None = None
@@ -152,6 +168,7 @@ class ScriptedExpert(ABC):
         if p.pause_left > 0:  # a hesitation: hold the commanded pose
             p.pause_left -= DT
             return self._emit(seg)
+        self._slip(seg)
         # Cruise towards the goal with bounded acceleration and deceleration (trapezoidal profile).
         to_goal = goal[:3] - self._cmd[:3]
         dist = float(np.linalg.norm(to_goal))
@@ -179,6 +196,23 @@ class ScriptedExpert(ABC):
             self._start_segment(task, p.index + 1)
             self._p.pause_left = p.pause_left
         return self._emit(seg, goal)
+
+    def _slip(self, seg: Segment) -> None:
+        """Start or continue a slip of the commanded hand (only in free-space moves, see ``__init__``)."""
+        if self._slip_rng is None:
+            return
+        assert self._cmd is not None
+        if self._slip_left <= 0 and seg.curve > 0 and self._slip_rng.random() < SLIP_RATE * DT:
+            d = self._slip_rng.normal(size=3)
+            d[2] = abs(d[2])  # sideways or up, never into the table
+            size = self.slips * float(self._slip_rng.uniform(0.5, 1.0))
+            self._slip_left = int(round(SLIP_S / DT))
+            self._slip_velocity = d / (np.linalg.norm(d) + 1e-9) * size / self._slip_left
+        if self._slip_left > 0 and seg.curve > 0:  # a slip ends with its segment: never near contact
+            self._cmd[:3] += self._slip_velocity
+            self._slip_left -= 1
+        else:
+            self._slip_left = 0
 
     def _emit(self, seg: Segment, goal: FloatArray | None = None) -> FloatArray:
         assert self._cmd is not None
