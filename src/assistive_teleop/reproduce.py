@@ -194,7 +194,7 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
             results=(results / "table1" / "results.json",),
             notes=f"The pretrained model fine-tuned on the {task} demonstrations by `assistive-teleop reproduce "
             f"--preset {cmd.preset}`; its row of Table 1 is the `{task}` row above (auto_pretrained, assistive).",
-        ), after=tuple(f"eval/{task}/{m}" for m in TABLE_MODES)))  # fmt: skip
+        ), after=tuple(f"eval/{t}/{m}" for t in cmd.tasks for m in TABLE_MODES)))  # every card shows the whole table  # fmt: skip
     return jobs
 
 
