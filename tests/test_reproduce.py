@@ -99,9 +99,9 @@ def test_the_paper_graph(tmp_path: Path) -> None:
     assert jobs["eval/stack/auto_scratch"].after == ("train/stack/scratch",)
     assert jobs["eval/stack/assistive"].after == ("train/stack/finetuned",)
     assert jobs["ablation/train"].kwargs["object_loss"] is False
-    assert set(jobs["ship/stack"].after) == {  # every model card shows the whole table, so after every task's evals
-        f"eval/{t}/{m}" for t in ReproduceCommand().tasks for m in ("manual", "auto_scratch", "auto_pretrained", "assistive")
-    }
+    modes = ("manual", "auto_scratch", "auto_pretrained", "assistive")
+    # Every model card shows the whole table, so it is written after every task's evaluations.
+    assert set(jobs["ship/stack"].after) == {f"eval/{t}/{m}" for t in ReproduceCommand().tasks for m in modes}
     assert jobs["ship/stack"].kwargs["dest"] == Path("checkpoints") / "cpu" / "stack"
     assert all(j.kwargs.get("budget_clock") == "cpu" for n, j in jobs.items() if n.startswith(("train/", "pretrain")))
     demo_seeds = max(j.kwargs["seed"] + j.kwargs["episodes"] for n, j in jobs.items() if n.startswith("demos/"))

@@ -188,13 +188,13 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
         source=pretrained, dest=shipped / "pretrained", results=(results / "transfer_test_scenes" / "results.json",),
         notes=f"Pretrained on the Sawyer pick-and-place corpus by `assistive-teleop reproduce --preset {cmd.preset}`.",
     ), after=("pretrain",)))  # fmt: skip
-    for task in cmd.tasks:
+    for task in cmd.tasks:  # every card shows the whole table: shipped after every task's evaluations
         jobs.append(Job(f"ship/{task}", _ship_job, dict(
             source=ckpt / "finetuned" / task / "best", dest=shipped / task,
             results=(results / "table1" / "results.json",),
             notes=f"The pretrained model fine-tuned on the {task} demonstrations by `assistive-teleop reproduce "
             f"--preset {cmd.preset}`; its row of Table 1 is the `{task}` row above (auto_pretrained, assistive).",
-        ), after=tuple(f"eval/{t}/{m}" for t in cmd.tasks for m in TABLE_MODES)))  # every card shows the whole table  # fmt: skip
+        ), after=tuple(f"eval/{t}/{m}" for t in cmd.tasks for m in TABLE_MODES)))  # fmt: skip
     return jobs
 
 

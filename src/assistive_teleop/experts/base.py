@@ -87,7 +87,9 @@ class _Progress:
 class ScriptedExpert(ABC):
     """Base class: subclasses implement ``plan(task)``; ``act(task)`` streams smooth absolute targets."""
 
-    def __init__(self, rng: np.random.Generator | int = 0, style: ExpertStyle | None = None, slips: float = 0.0) -> None:
+    def __init__(
+        self, rng: np.random.Generator | int = 0, style: ExpertStyle | None = None, slips: float = 0.0
+    ) -> None:
         """``slips``: m, the size of the hand's slips during free-space moves (0: none). A slip pushes the
         commanded hand off its path over ``SLIP_S``, about ``SLIP_RATE`` times per second of approach or carry
         (segments with a ``curve``), and the expert then corrects from wherever the hand is: DART-style
@@ -206,7 +208,7 @@ class ScriptedExpert(ABC):
             d = self._slip_rng.normal(size=3)
             d[2] = abs(d[2])  # sideways or up, never into the table
             size = self.slips * float(self._slip_rng.uniform(0.5, 1.0))
-            self._slip_left = int(round(SLIP_S / DT))
+            self._slip_left = round(SLIP_S / DT)
             self._slip_velocity = d / (np.linalg.norm(d) + 1e-9) * size / self._slip_left
         if self._slip_left > 0 and seg.curve > 0:  # a slip ends with its segment: never near contact
             self._cmd[:3] += self._slip_velocity

@@ -24,7 +24,9 @@ def _kit(task: Task) -> KitHexagonTask:
 
 
 class KitHexagonExpert(ScriptedExpert):
-    def __init__(self, rng: np.random.Generator | int = 0, style: ExpertStyle | None = None, slips: float = 0.0) -> None:
+    def __init__(
+        self, rng: np.random.Generator | int = 0, style: ExpertStyle | None = None, slips: float = 0.0
+    ) -> None:
         super().__init__(rng, style, slips)
         # The slot leaves 4 mm per side: a careful person steadies the hand (tremor is capped well below that).
         self.style.tremor = min(self.style.tremor, 0.0007)
