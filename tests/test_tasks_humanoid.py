@@ -299,3 +299,44 @@ def test_drinking_expert_taking_over_with_the_mug_in_hand_serves_it(drink: Drink
         drink.step(expert.act(drink))
     # The fingers read ~0.2 closed on the wide mug; a re-plan from here must not open the hand to grasp again.
     assert make_expert("drinking", 7).plan(drink)[0].name == "carry"
+
+
+@pytest.mark.parametrize("hand_back", [True, False])
+def test_operator_hands_back_after_the_grasp_only_when_told_to(
+    drink: DrinkingTask, tiny_checkpoint, hand_back: bool
+) -> None:
+    # Drinking's only gripper change is the grasp; after it the whole carry to the mouth is left. By default
+    # the person finishes (as after stack's release, test_rollout_eval); with hand_back_after_last_grasp it
+    # hands the carry back to the model.
+    from assistive_teleop.forecast import Forecaster
+    from assistive_teleop.forecast.rollout import ForecastController
+
+    drink.reset(8)
+    op = SimulatedOperator(drink, make_expert("drinking", 8), OperatorConfig(hand_back_after_last_grasp=hand_back))
+    op.reset()
+    op._take_over(TakeoverReason.STALL)
+    ctl = ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10)
+    while op.expert.segments_done < 3:  # through the grasp
+        action, _ = op.step(ctl)
+        drink.step(action)
+    if not hand_back:
+        assert op.in_control and op.finishing
+        return
+    for _ in range(40):  # the nudge's minimum length
+        if not op.in_control:
+            break
+        action, _ = op.step(ctl)
+        drink.step(action)
+    assert not op.in_control and not op.finishing and drink.gripper_state() > 0.1  # handed back holding the mug
+
+
+def test_a_path_to_an_itch_beyond_the_table_box_is_not_leaving_the_workspace(itch: ItchScratchTask) -> None:
+    itch.reset(3000005)  # the itch lies past the table-top box's y edge
+    op = SimulatedOperator(itch, make_expert("itch_scratch", 5), OperatorConfig())
+    op.reset()
+    spot = itch.entity_poses()[1][:3]
+    assert spot[1] > OperatorConfig().workspace_high[1] - 0.05
+    path = np.linspace(itch.ee_pose()[:3], spot + [0.0, 0.04, 0.0], 30)  # to the itch and a little past it
+    assert op.judge(forecast_through(path, close_at=len(path))) is None  # the hand stays open: no grasp to judge
+    path[-1] = spot + [0.0, 0.3, 0.0]  # far past it
+    assert op.judge(forecast_through(path, close_at=len(path))) == TakeoverReason.LEAVES_WORKSPACE

@@ -71,8 +71,16 @@ class OperatorConfig:
             the next gripper change of its plan (the grasp, or the release) — a person nudges past the hard
             part, then hands back — but no longer than ``max_nudge_s``. When that change was the plan's last
             (the object is placed and let go) the person does not hand back for the retreat: it finishes.
+        hand_back_after_last_grasp: when the plan's last gripper change is a grasp (drinking, itch scratching:
+            the carry comes after it), hand back after it instead of finishing. Measured on dev seeds
+            3000000-19 with the shipped checkpoints: drinking 20/20 either way, manual time 12.0 -> 8.3 s;
+            itch scratching 17 -> 12 of 20 successes (the model, handed the tool, wanders off with it). Off.
         cooldown_s: after a hand-back, forecast-based take-overs wait this long (stalls still count).
-        workspace_low, workspace_high: a forecast target outside this box is 'leaving the workspace'.
+        workspace_low, workspace_high, workspace_margin: a forecast target outside this box, grown to hold every
+            object of the task (``Task.entity_poses``) with ``workspace_margin`` (m) to spare, is 'leaving the
+            workspace'. Measured on the experts' own commanded paths (dev seeds 3000000-05): itch scratching
+            goes 4 cm past the table box and drinking 2 cm; with the objects taken in, only itch scratching
+            still goes beyond, by up to 4 cm (the hand holds the tool behind its tracked tip).
         give_up_after: after this many interventions the operator finishes the episode itself, as a person
             would rather than fight the model.
         deadline_factor, deadline_slack_s: the operator takes over for good once the steps left in the episode
@@ -90,9 +98,11 @@ class OperatorConfig:
     progress_timeout_s: float = 8.0
     nudge_s: float = 1.5
     max_nudge_s: float = 8.0
+    hand_back_after_last_grasp: bool = False
     cooldown_s: float = 1.5
     workspace_low: tuple[float, float, float] = tuple(WORKSPACE_LOW)
     workspace_high: tuple[float, float, float] = tuple(WORKSPACE_HIGH)
+    workspace_margin: float = 0.1
     give_up_after: int = 4
     deadline_factor: float = 1.25
     deadline_slack_s: float = 1.0
@@ -171,7 +181,11 @@ class SimulatedOperator:
         """
         cfg = self.config
         actions = forecast.actions[steps_into_forecast:]
-        low, high = np.asarray(cfg.workspace_low), np.asarray(cfg.workspace_high)
+        # The table-top box, grown to take in every object of the task with a margin (an itch on the far sole
+        # lies outside the table's box, and the path there is right).
+        objects = self.task.entity_poses()[:, :3]
+        low = np.minimum(cfg.workspace_low, objects.min(axis=0) - cfg.workspace_margin)
+        high = np.maximum(cfg.workspace_high, objects.max(axis=0) + cfg.workspace_margin)
         targets = actions[: cfg.lookahead_steps, :3]  # the near future, which a person reads
         if np.any(targets < low) or np.any(targets > high):
             return TakeoverReason.LEAVES_WORKSPACE
@@ -284,7 +298,9 @@ class SimulatedOperator:
 
     def _drive(self, controller: ForecastController) -> FloatArray:
         """While the person drives: the expert's action; hands back once the nudge is done."""
-        if self._lost_grip():  # a person who sees the object slip out goes back and grasps it again
+        # A person who sees the object slip out of the hand, or the plan carried out and the task still not
+        # done (a hexagon that did not go into its slot, a block that fell off), goes back and tries again.
+        if self._lost_grip() or (self.expert.done and not self.task.success()):
             self._replan()
         action = self.expert.act(self.task)
         self._nudge_left -= 1
@@ -323,8 +339,10 @@ class SimulatedOperator:
         segs = self.expert.segments
         changes = [i for i in range(1, len(segs)) if segs[i].gripper != segs[i - 1].gripper]
         self._milestone_segment = changes[0] if changes else len(segs) - 1
-        # Past the plan's last gripper change (the release) only the retreat is left: the person finishes.
-        self._last_milestone = len(changes) <= 1
+        # Past the plan's last gripper change the person finishes (for a release only the retreat is left), and
+        # so too when the plan changes nothing (the nudge runs to its last segment).
+        last_is_grasp = len(changes) == 1 and segs[changes[0]].gripper > 0.5
+        self._last_milestone = len(changes) <= 1 and not (last_is_grasp and self.config.hand_back_after_last_grasp)
 
     def _lost_grip(self) -> bool:
         """The expert is carrying (a closed segment after a closed one) but the fingers closed on nothing."""
