@@ -121,6 +121,27 @@ def _operator_in_control_while_carrying(task, seed: int) -> SimulatedOperator:
     return op
 
 
+def test_a_nudge_from_here_skips_the_detour_back_to_carrying_height(task):
+    task.reset(15)
+    carrier = make_expert("stack", 15)
+    carrier.reset(task)
+    while carrier.phase != "lower":
+        task.step(carrier.act(task))
+    for _ in range(5):  # the block held over the orange one, on its way down
+        task.step(carrier.act(task))
+    other = make_expert("stack", 16)
+    assert [s.name for s in other.plan(task)][:3] == ["lift", "carry", "lower"]
+    other.reset(task, shortcut=True)
+    assert [s.name for s in other.segments] == ["lower", "release", "retreat"]
+    op = SimulatedOperator(task, make_expert("stack", 16), OperatorConfig(nudge_from_here=True))
+    op.reset()
+    op._take_over(TakeoverReason.STALL)
+    assert op.expert.phase == "lower"
+    task.reset(15)  # from the start nothing is a detour: approach, descend, grasp
+    other.reset(task, shortcut=True)
+    assert [s.name for s in other.segments][:3] == ["approach", "descend", "grasp"]
+
+
 def test_operator_takes_over_on_a_release_away_from_the_goal_and_not_on_one_over_it(task):
     op = _operator_watching_a_carry(task, seed=15)
     ee, blue, orange = task.ee_pose()[:3], task.entity_poses()[0][:3], task.entity_poses()[1][:3]
@@ -251,9 +272,9 @@ def test_collect_with_an_assist_checkpoint_stores_assisted_episodes(tmp_path, ti
 
     out = tmp_path / "assisted.hdf5"
     summary = collect(CollectConfig(task="stack", episodes=1, seed=60, out=out, assist_checkpoint=tiny_checkpoint,
-                                    progress=False))  # fmt: skip
+                                    nudge_from_here=True, progress=False))  # fmt: skip
     assert summary["episodes"] == 1
-    assert "--assist-checkpoint" in summary["command"]
+    assert "--assist-checkpoint" in summary["command"] and "--nudge-from-here" in summary["command"]
     with EpisodeStore.open(out) as st:
         ep = st.read(0)
     assert ep.seed == 60 and ep.attrs.get("assisted")

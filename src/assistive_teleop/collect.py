@@ -53,6 +53,9 @@ class CollectConfig:
     assist_checkpoint: Path | None = None
     """Collect *assisted* episodes instead: this forecaster drives and the simulated operator intervenes (per-step
     action_mode 0 robot / 1 human), as a person would in the app; for measuring continual learning."""
+    nudge_from_here: bool = False
+    """With --assist-checkpoint: the simulated operator nudges from where the hand is instead of re-planning
+    from the first waypoint (``OperatorConfig.nudge_from_here``)."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1:
@@ -61,6 +64,8 @@ class CollectConfig:
             raise ConfigError(f"workers must be at least 1, got {self.workers}")
         if self.seed < 0:
             raise ConfigError(f"seed must be >= 0 (numpy seeds are non-negative), got {self.seed}")
+        if self.nudge_from_here and self.assist_checkpoint is None:
+            raise ConfigError("--nudge-from-here sets how the operator of --assist-checkpoint nudges; give both")
         if self.slips < 0:
             raise ConfigError(f"slips must be >= 0 (metres), got {self.slips}")
         if self.max_steps is not None and self.max_steps < 1:
@@ -82,6 +87,8 @@ class CollectConfig:
             args += ["--slips", str(self.slips)]
         if self.assist_checkpoint is not None:
             args += ["--assist-checkpoint", str(self.assist_checkpoint)]
+        if self.nudge_from_here:
+            args.append("--nudge-from-here")
         return shlex.join(args)
 
 
@@ -91,11 +98,14 @@ class CollectConfig:
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(task: str, robot: str, first_seed: int, assist_checkpoint: str | None = None) -> None:
+def _init_worker(
+    task: str, robot: str, first_seed: int, assist_checkpoint: str | None = None, nudge_from_here: bool = False
+) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from assistive_teleop.sim import make_task
 
     _WORKER["task"] = make_task(task, first_seed, robot=robot)
+    _WORKER["nudge_from_here"] = nudge_from_here
     if assist_checkpoint is not None:
         import torch
 
@@ -113,9 +123,10 @@ def _run_seed(args: tuple[int, int | None, float]) -> Any:
     t0 = time.perf_counter()
     if "forecaster" in _WORKER:
         from assistive_teleop.forecast.rollout import ForecastController
-        from assistive_teleop.teleop.operator import SimulatedOperator, record_assisted_episode
+        from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator, record_assisted_episode
 
-        operator = SimulatedOperator(task, make_expert(task.name, seed))
+        config = OperatorConfig(nudge_from_here=_WORKER["nudge_from_here"])
+        operator = SimulatedOperator(task, make_expert(task.name, seed), config)
         episode = record_assisted_episode(task, ForecastController(_WORKER["forecaster"]), operator, seed)
     else:
         episode = run_expert_episode(task, make_expert(task.name, seed, slips=slips), seed, max_steps=max_steps)
@@ -130,7 +141,8 @@ def _episodes(cfg: CollectConfig, seeds: list[int]) -> Iterator[Any]:
     if not seeds:
         return
     jobs = [(s, cfg.max_steps, cfg.slips) for s in seeds]
-    init_args = (cfg.task, cfg.robot, seeds[0], None if cfg.assist_checkpoint is None else str(cfg.assist_checkpoint))
+    ckpt = None if cfg.assist_checkpoint is None else str(cfg.assist_checkpoint)
+    init_args = (cfg.task, cfg.robot, seeds[0], ckpt, cfg.nudge_from_here)
     if cfg.workers == 1:
         _init_worker(*init_args)
         try:

@@ -113,12 +113,42 @@ class ScriptedExpert(ABC):
     def plan(self, task: Task) -> list[Segment]:
         """The segments that finish the task from the current scene (they may skip what is already done)."""
 
-    def reset(self, task: Task) -> None:
-        """(Re)plan from the current scene; call at the start of an episode or when taking over mid-episode."""
+    def reset(self, task: Task, shortcut: bool = False) -> None:
+        """(Re)plan from the current scene; call at the start of an episode or when taking over mid-episode.
+
+        ``shortcut``: continue from where the hand is instead of from the plan's first waypoint, as a person
+        nudging the robot would (see ``shortcut``).
+        """
         self.segments = self.plan(task)
+        if shortcut:
+            self.segments = self.shortcut(task, self.segments)
         self._cmd = task.ee_pose()
         self._speed = 0.0
         self._start_segment(task, 0)
+
+    @staticmethod
+    def shortcut(task: Task, segments: list[Segment]) -> list[Segment]:
+        """``segments`` without the leading waypoints that would be a detour from where the hand is now.
+
+        Among the leading segments with the same gripper command, skip to the last one, k, whose goal the hand
+        is already closer to than the waypoint before it (goal k-1) is, and which it sees from above (its
+        horizontal offset no larger than its height above the goal, so the straight way there comes down on
+        it rather than sweeping sideways through it). Taking over with the block held a few centimetres above
+        its place, the plan lowers it there instead of lifting it back to carrying height first.
+        """
+        if len(segments) < 2:
+            return segments
+        ee = task.ee_pose()[:3]
+        first = 0
+        for k in range(1, len(segments)):
+            if segments[k].gripper != segments[0].gripper:
+                break
+            goal, before = segments[k].goal(task)[:3], segments[k - 1].goal(task)[:3]
+            d = ee - goal
+            from_above = float(np.linalg.norm(d[:2])) <= float(d[2])
+            if from_above and float(np.linalg.norm(d)) < float(np.linalg.norm(before - goal)):
+                first = k
+        return segments[first:]
 
     def duration_s(self, task: Task, segments: list[Segment]) -> float:
         """About how long ``segments`` (a plan from the current scene) take this expert, in seconds.

@@ -75,6 +75,10 @@ class OperatorConfig:
             the carry comes after it), hand back after it instead of finishing. Measured on dev seeds
             3000000-19 with the shipped checkpoints: drinking 20/20 either way, manual time 12.0 -> 8.3 s;
             itch scratching 17 -> 12 of 20 successes (the model, handed the tool, wanders off with it). Off.
+        nudge_from_here: the expert's plan at a take-over skips the waypoints that would be a detour from
+            where the hand is (``ScriptedExpert.shortcut``): the block held above its place is lowered there,
+            not lifted back to carrying height first. A nudge, as the paper's person gives, rather than a
+            re-plan from scratch; see ``results/cpu/continual/README.md``, round 4. Off.
         cooldown_s: after a hand-back, forecast-based take-overs wait this long (stalls still count).
         workspace_low, workspace_high, workspace_margin: a forecast target outside this box, grown to hold every
             object of the task (``Task.entity_poses``) with ``workspace_margin`` (m) to spare, is 'leaving the
@@ -99,6 +103,7 @@ class OperatorConfig:
     nudge_s: float = 1.5
     max_nudge_s: float = 8.0
     hand_back_after_last_grasp: bool = False
+    nudge_from_here: bool = False
     cooldown_s: float = 1.5
     workspace_low: tuple[float, float, float] = tuple(WORKSPACE_LOW)
     workspace_high: tuple[float, float, float] = tuple(WORKSPACE_HIGH)
@@ -335,7 +340,7 @@ class SimulatedOperator:
     def _replan(self) -> None:
         """The expert re-plans from the scene as it is now; the nudge lasts through the plan's next gripper
         change (the grasp, or the release): a person nudges past the hard part."""
-        self.expert.reset(self.task)
+        self.expert.reset(self.task, shortcut=self.config.nudge_from_here)
         segs = self.expert.segments
         changes = [i for i in range(1, len(segs)) if segs[i].gripper != segs[i - 1].gripper]
         self._milestone_segment = changes[0] if changes else len(segs) - 1
