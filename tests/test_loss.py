@@ -125,6 +125,22 @@ def test_gripper_weight_scales_bce_and_must_be_nonnegative() -> None:
         LossConfig(gripper_weight=-1.0)
 
 
+def test_a_gripper_mask_weighs_only_the_gripper_terms() -> None:
+    b = _batch()
+    rng = torch.Generator().manual_seed(1)
+    pred_s = b["state"] + 0.05 * torch.randn(b["state"].shape, generator=rng)
+    pred_a = b["action"] + 0.05 * torch.randn(b["action"].shape, generator=rng)
+    m = b["loss_mask"].float()
+    args = (b["state"], b["action"], b["loss_mask"], b["object_mask"], b["extents"], LossConfig())
+    _, same = forecast_loss(pred_s, pred_a, *args, gripper_mask=m)
+    _, none = forecast_loss(pred_s, pred_a, *args, gripper_mask=0 * m)
+    _, half = forecast_loss(pred_s, pred_a, *args, gripper_mask=0.5 * m)
+    for k in ("ee", "target", "objects"):
+        assert torch.allclose(none[k], same[k]) and torch.allclose(half[k], same[k])
+    assert same["cmd"] > 0 and none["cmd"] == 0 and torch.allclose(half["cmd"], 0.5 * same["cmd"])
+    assert torch.allclose(half["gripper"], 0.5 * same["gripper"])
+
+
 def test_a_float_mask_weighs_steps_and_zero_weight_steps_do_not_count() -> None:
     b = _batch()
     rng = torch.Generator().manual_seed(0)

@@ -124,3 +124,21 @@ def test_sampled_windows_carry_the_step_weights() -> None:
     assert np.all(b.loss_weight[0, n // 2 - 20 : n // 2] == 0) and np.all(b.loss_weight[0, n // 2 : n] == 2.0)
     plain = WindowSampler([ep], n + 10, (1, 5), RES, NTOK, None).make(np.array([0]), np.array([0]), np.array([3]))
     np.testing.assert_array_equal(plain.loss_weight, plain.loss_mask.astype(np.float32))
+    np.testing.assert_array_equal(b.gripper_loss_weight, b.loss_weight)  # the factor is 1 by default
+
+
+def test_collected_gripper_factor_scales_the_gripper_weight_of_assisted_steps_only() -> None:
+    demo = synthetic_episode(3)
+    assisted = synthetic_episode(4)
+    n = len(assisted)
+    mode = np.full(n, spec.ActionMode.ROBOT, np.int8)
+    mode[n // 2 :] = spec.ActionMode.HUMAN
+    assisted = dataclasses.replace(assisted, action_mode=mode)
+    cfg = StepWeights(human=2.0, pre_intervention_s=0.0, collected_gripper=0.25)
+    sampler = WindowSampler([demo, assisted], 300, (1, 5), RES, NTOK, cfg)
+    b = sampler.make(np.array([0, 1]), np.array([0, 0]), np.array([3, 3]))
+    np.testing.assert_array_equal(b.gripper_loss_weight[0], b.loss_weight[0])  # the demonstration: unchanged
+    np.testing.assert_allclose(b.gripper_loss_weight[1], 0.25 * b.loss_weight[1])
+    assert b.loss_weight[1].max() == 2.0  # the pose losses keep the step weights
+    with pytest.raises(ConfigError):
+        StepWeights(collected_gripper=-0.5)

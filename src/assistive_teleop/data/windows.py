@@ -54,16 +54,19 @@ class StepWeights:
     the corrections the model lacked. The last ``pre_intervention_s`` seconds of robot control before each
     take-over weigh 0: that is the behaviour the person stepped in to stop (a grasp heading for the wrong
     place, a stall). The simulated operator takes over after at most 8 s without progress, hence 10 s by
-    default. Pure demonstrations are unaffected.
+    default. ``collected_gripper`` further multiplies the gripper losses (state and command BCE) on every
+    step of an assisted episode, to learn the collected paths without their gripper timing. Pure
+    demonstrations are unaffected.
     """
 
     human: float = 2.0
     pre_intervention_s: float = 10.0
     robot: float = 1.0
+    collected_gripper: float = 1.0
     control_hz: float = 20.0
 
     def __post_init__(self) -> None:
-        if min(self.human, self.robot, self.pre_intervention_s) < 0 or self.control_hz <= 0:
+        if min(self.human, self.robot, self.pre_intervention_s, self.collected_gripper) < 0 or self.control_hz <= 0:
             raise ConfigError(f"StepWeights must be non-negative (control_hz positive), got {self}")
 
 
@@ -121,6 +124,7 @@ class WindowBatch:
     reference: NDArray[np.float64]  # (B, 7) world pose of the window frame (EE at T_p - 1)
     past_len: NDArray[np.int64]  # (B,) T_p
     weight: NDArray[np.float32]  # (B, T) per-step loss weight (StepWeights), 0 on padding
+    gripper_factor: NDArray[np.float32] | None = None  # (B, T) extra factor on the gripper losses; None: 1
 
     @property
     def loss_mask(self) -> NDArray[np.bool_]:
@@ -131,6 +135,12 @@ class WindowBatch:
     def loss_weight(self) -> NDArray[np.float32]:
         """(B, T) ``loss_mask`` times each step's weight: what the loss averages with."""
         return (self.loss_mask * self.weight).astype(np.float32)
+
+    @property
+    def gripper_loss_weight(self) -> NDArray[np.float32]:
+        """(B, T) ``loss_weight`` times ``gripper_factor``: what the gripper losses are summed with."""
+        factor = 1.0 if self.gripper_factor is None else self.gripper_factor
+        return (self.loss_weight * factor).astype(np.float32)
 
     def __len__(self) -> int:
         return int(self.state.shape[0])
@@ -182,6 +192,9 @@ class WindowSampler:
                 for ep in usable
             ]
         )
+        collected = np.concatenate([ep.action_mode != spec.ActionMode.DEMO for ep in usable])
+        factor = 1.0 if weights is None else weights.collected_gripper
+        self._gripper_factor = np.where(collected, factor, 1.0).astype(np.float32)
 
     @property
     def num_episodes(self) -> int:
@@ -221,6 +234,7 @@ class WindowSampler:
             reference=ref,
             past_len=past.astype(np.int64),
             weight=np.where(valid, self._weight[idx], 0.0).astype(np.float32),
+            gripper_factor=self._gripper_factor[idx],
         )
 
 

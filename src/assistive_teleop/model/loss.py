@@ -64,6 +64,7 @@ def forecast_loss(
     object_mask: torch.Tensor,
     extents: torch.Tensor,
     cfg: LossConfig,
+    gripper_mask: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """L = L_ee + L_target + sum_i L_obj_i + λ (BCE_gripper + BCE_cmd), each averaged over the masked real steps.
 
@@ -73,6 +74,8 @@ def forecast_loss(
         loss_mask: (B, T) bool, True on steps T_p..T_s that are real (not padding past the episode's end).
         object_mask: (B, T, NUM_SLOTS) bool, True where an object slot is present.
         extents: (B, NUM_SLOTS, 3) object box sizes (full side lengths, metres).
+        gripper_mask: (B, T) what the two gripper terms sum with instead of ``loss_mask`` (still divided by the
+            sum of ``loss_mask``); None: ``loss_mask``.
 
     Returns the scalar loss and its detached terms (``ee``, ``target``, ``objects``, ``gripper``, ``cmd``).
     """
@@ -96,10 +99,9 @@ def forecast_loss(
         pred_action[..., spec.ACTION_GRIPPER], action[..., spec.ACTION_GRIPPER].clamp(0, 1), reduction="none"
     ).squeeze(-1)  # (B, T)
 
-    terms = {
-        k: (v * m).sum() / n
-        for k, v in {"ee": ee, "target": target, "objects": obj, "gripper": grip, "cmd": cmd}.items()
-    }
+    gm = m if gripper_mask is None else gripper_mask.float()
+    terms = {k: (v * m).sum() / n for k, v in {"ee": ee, "target": target, "objects": obj}.items()}
+    terms |= {k: (v * gm).sum() / n for k, v in {"gripper": grip, "cmd": cmd}.items()}
     loss = terms["ee"] + terms["target"] + cfg.gripper_weight * (terms["gripper"] + terms["cmd"])
     if cfg.object_loss:
         loss = loss + terms["objects"]

@@ -56,6 +56,9 @@ class TrainCommand:
     """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
     robot_weight: float = 1.0
     """Loss weight of the robot's own steps in assisted episodes (0: learn from demos and interventions only)."""
+    collected_gripper_weight: float = 1.0
+    """Extra factor on the gripper losses of every assisted-episode step (0: learn their paths, not their
+    gripper timing)."""
 
 
 @dataclass(frozen=True)
@@ -84,6 +87,9 @@ class FinetuneCommand:
     """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
     robot_weight: float = 1.0
     """Loss weight of the robot's own steps in assisted episodes (0: learn from demos and interventions only)."""
+    collected_gripper_weight: float = 1.0
+    """Extra factor on the gripper losses of every assisted-episode step (0: learn their paths, not their
+    gripper timing)."""
 
 
 def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]]:
@@ -142,7 +148,12 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
         preset = finetune_preset(preset, cmd.lr, cmd.warmup_steps)
     if not cmd.object_loss:
         preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, object_loss=False))
-    weights = StepWeights(human=cmd.human_weight, pre_intervention_s=cmd.pre_intervention_s, robot=cmd.robot_weight)
+    weights = StepWeights(
+        human=cmd.human_weight,
+        pre_intervention_s=cmd.pre_intervention_s,
+        robot=cmd.robot_weight,
+        collected_gripper=cmd.collected_gripper_weight,
+    )
     preset = dataclasses.replace(preset, step_weights=weights)
     train_eps, valid_eps = load_episodes(cmd.data)
     record = {

@@ -77,6 +77,7 @@ def batch_to_torch(b: WindowBatch, device: torch.device) -> dict[str, torch.Tens
         "tokens": torch.from_numpy(b.tokens).to(device),  # (B, T)
         "observed": torch.from_numpy(b.observed).to(device),  # (B, T)
         "loss_mask": torch.from_numpy(b.loss_weight).to(device),  # (B, T) float: mask x step weight
+        "gripper_mask": torch.from_numpy(b.gripper_loss_weight).to(device),  # (B, T) x collected-gripper factor
         "object_mask": torch.from_numpy(b.object_mask).to(device),  # (B, T, J)
         "extents": torch.from_numpy(b.extents).to(device),  # (B, J, 3)
     }
@@ -88,7 +89,15 @@ def _loss(
     with autocast(t["state"].device, bf16):
         pred_s, pred_a = model(t["state"], t["action"], t["tokens"], t["observed"])
     loss, terms = forecast_loss(
-        pred_s, pred_a, t["state"], t["action"], t["loss_mask"], t["object_mask"], t["extents"], preset.loss
+        pred_s,
+        pred_a,
+        t["state"],
+        t["action"],
+        t["loss_mask"],
+        t["object_mask"],
+        t["extents"],
+        preset.loss,
+        t["gripper_mask"],
     )
     return loss, terms, pred_s
 
