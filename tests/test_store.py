@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -249,7 +250,8 @@ def test_kill_minus_nine_writer_loses_no_committed_episode(tmp_path: Path) -> No
         time.sleep(rng.uniform(0.0, 0.6))  # the kill lands anywhere in the append loop
         proc.send_signal(signal.SIGKILL)
         out, _ = proc.communicate()
-        committed |= {int(line.split()[1]) for line in out.splitlines() if line.startswith("committed")}
+        # Only whole lines count: the kill can land while the writer prints one (then it claims nothing).
+        committed |= {int(m[1]) for m in re.finditer(r"^committed (\d+)$", out, flags=re.MULTILINE)}
         with EpisodeStore.open(path) as store:  # readable after every kill
             assert {int(n.split("_")[1]) for n in store.names()} >= committed
     assert len(committed) >= 3, "the writer never got to commit; make the sleeps longer"
