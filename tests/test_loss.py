@@ -87,6 +87,14 @@ def _loss(pred_s: torch.Tensor, pred_a: torch.Tensor, b: dict[str, torch.Tensor]
     return loss
 
 
+def _near_misses(b: dict[str, torch.Tensor], seed: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Predictions 5 cm-ish off the batch's targets (every term of the loss positive)."""
+    rng = torch.Generator().manual_seed(seed)
+    pred_s = b["state"] + 0.05 * torch.randn(b["state"].shape, generator=rng)
+    pred_a = b["action"] + 0.05 * torch.randn(b["action"].shape, generator=rng)
+    return pred_s, pred_a
+
+
 def test_loss_counts_only_masked_real_steps_and_present_slots() -> None:
     b = _batch()
     pred_s, pred_a = b["state"].clone(), b["action"].clone()
@@ -127,9 +135,7 @@ def test_gripper_weight_scales_bce_and_must_be_nonnegative() -> None:
 
 def test_a_gripper_mask_weighs_only_the_gripper_terms() -> None:
     b = _batch()
-    rng = torch.Generator().manual_seed(1)
-    pred_s = b["state"] + 0.05 * torch.randn(b["state"].shape, generator=rng)
-    pred_a = b["action"] + 0.05 * torch.randn(b["action"].shape, generator=rng)
+    pred_s, pred_a = _near_misses(b, seed=1)
     m = b["loss_mask"].float()
     args = (b["state"], b["action"], b["loss_mask"], b["object_mask"], b["extents"], LossConfig())
     _, same = forecast_loss(pred_s, pred_a, *args, gripper_mask=m)
@@ -143,9 +149,7 @@ def test_a_gripper_mask_weighs_only_the_gripper_terms() -> None:
 
 def test_a_float_mask_weighs_steps_and_zero_weight_steps_do_not_count() -> None:
     b = _batch()
-    rng = torch.Generator().manual_seed(0)
-    pred_s = b["state"] + 0.05 * torch.randn(b["state"].shape, generator=rng)
-    pred_a = b["action"] + 0.05 * torch.randn(b["action"].shape, generator=rng)
+    pred_s, pred_a = _near_misses(b, seed=0)
     weight = b["loss_mask"].float()
     weight[:, 6:8] = 0.0  # e.g. robot steps before a take-over
     only_4_5 = dict(b, loss_mask=weight > 0)

@@ -13,7 +13,7 @@ from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.eval.command import EvalCommand, run_eval
 from assistive_teleop.eval.harness import training_seeds
-from assistive_teleop.experts import make_expert, run_expert_episode
+from assistive_teleop.experts import ScriptedExpert, make_expert, run_expert_episode
 from assistive_teleop.forecast import Forecaster
 from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
 from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator, TakeoverReason, run_assisted
@@ -101,13 +101,19 @@ def test_operator_finishes_the_episode_itself_when_time_runs_out(task, tiny_chec
     assert TakeoverReason.DEADLINE not in off.reasons and not off.success
 
 
-def _operator_watching_a_carry(task, seed: int) -> SimulatedOperator:
-    """The expert of ``seed`` carries the blue block; an operator (seed + 1) watches from there."""
+def _expert_until(task, seed: int, phase: str) -> ScriptedExpert:
+    """The stack expert of ``seed`` drives from the scene's start until it begins ``phase``; returned to go on."""
     task.reset(seed)
     carrier = make_expert("stack", seed)
     carrier.reset(task)
-    while carrier.phase != "carry":
+    while carrier.phase != phase:
         task.step(carrier.act(task))
+    return carrier
+
+
+def _operator_watching_a_carry(task, seed: int) -> SimulatedOperator:
+    """The expert of ``seed`` carries the blue block; an operator (seed + 1) watches from there."""
+    _expert_until(task, seed, "carry")
     op = SimulatedOperator(task, make_expert("stack", seed + 1), OperatorConfig())
     op.reset()
     op.last_command = 1.0  # the hand is commanded closed on the block
@@ -122,11 +128,7 @@ def _operator_in_control_while_carrying(task, seed: int) -> SimulatedOperator:
 
 
 def test_a_nudge_from_here_skips_the_detour_back_to_carrying_height(task):
-    task.reset(15)
-    carrier = make_expert("stack", 15)
-    carrier.reset(task)
-    while carrier.phase != "lower":
-        task.step(carrier.act(task))
+    carrier = _expert_until(task, 15, "lower")
     for _ in range(5):  # the block held over the orange one, on its way down
         task.step(carrier.act(task))
     other = make_expert("stack", 16)

@@ -124,7 +124,7 @@ class WindowBatch:
     reference: NDArray[np.float64]  # (B, 7) world pose of the window frame (EE at T_p - 1)
     past_len: NDArray[np.int64]  # (B,) T_p
     weight: NDArray[np.float32]  # (B, T) per-step loss weight (StepWeights), 0 on padding
-    gripper_factor: NDArray[np.float32] | None = None  # (B, T) extra factor on the gripper losses; None: 1
+    gripper_factor: NDArray[np.float32]  # (B, T) extra factor on the gripper losses (StepWeights.collected_gripper)
 
     @property
     def loss_mask(self) -> NDArray[np.bool_]:
@@ -139,8 +139,7 @@ class WindowBatch:
     @property
     def gripper_loss_weight(self) -> NDArray[np.float32]:
         """(B, T) ``loss_weight`` times ``gripper_factor``: what the gripper losses are summed with."""
-        factor = 1.0 if self.gripper_factor is None else self.gripper_factor
-        return (self.loss_weight * factor).astype(np.float32)
+        return (self.loss_weight * self.gripper_factor).astype(np.float32)
 
     def __len__(self) -> int:
         return int(self.state.shape[0])

@@ -134,7 +134,8 @@ class ScriptedExpert(ABC):
         is already closer to than the waypoint before it (goal k-1) is, and which it sees from above (its
         horizontal offset no larger than its height above the goal, so the straight way there comes down on
         it rather than sweeping sideways through it). Taking over with the block held a few centimetres above
-        its place, the plan lowers it there instead of lifting it back to carrying height first.
+        its place, the plan lowers it there instead of lifting it back to carrying height first. It reads each
+        leading goal once, so a goal with a correction integral (itch scratching's) takes one step of it early.
         """
         if len(segments) < 2:
             return segments
