@@ -1,5 +1,8 @@
 """Training throughput (samples/s) of a preset on synthetic windows: bf16 autocast vs fp32, 1 and 2 threads.
 
+Also times one attention layer's forward + backward at the preset's shape with the CPU flash kernel in bf16
+and in fp32 (why training runs attention in fp32 on CPU, ``model/network.py``).
+
     .venv/bin/python benchmarks/bench_train.py [--preset cpu] [--steps 10]
 
 Writes benchmarks/results/train_<preset>.json.
@@ -15,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F
+from torch.nn.attention import SDPBackend, sdpa_kernel
 
 from assistive_teleop.data.windows import WindowSampler, window_statistics
 from assistive_teleop.model import ForecastTransformer, Normalizer, forecast_loss
@@ -23,6 +28,20 @@ from assistive_teleop.train.presets import get_preset
 from assistive_teleop.train.synthetic import synthetic_episodes
 
 RESULTS = Path(__file__).parent / "results"
+
+
+def attention_ms(preset_name: str, dtype: torch.dtype, steps: int = 10) -> float:
+    """Forward + backward of the flash attention kernel at the preset's training shape, ms."""
+    preset = get_preset(preset_name)
+    cfg = preset.model
+    shape = (preset.batch_size, cfg.n_head, preset.window, cfg.n_embd // cfg.n_head)
+    q, k, v = (torch.randn(shape, dtype=dtype, requires_grad=True) for _ in range(3))
+    with sdpa_kernel(SDPBackend.FLASH_ATTENTION):
+        for i in range(steps + 2):
+            if i == 2:
+                t = time.perf_counter()
+            F.scaled_dot_product_attention(q, k, v, is_causal=True).sum().backward()
+    return (time.perf_counter() - t) / steps * 1000
 
 
 def main() -> None:
@@ -71,6 +90,13 @@ def main() -> None:
                 f"{preset.name} batch {preset.batch_size} {key:16s} {dt * 1000:7.1f} ms/step "
                 f"{preset.batch_size / dt:7.1f} samples/s"
             )
+    torch.set_num_threads(1)
+    attention = {
+        str(dt).removeprefix("torch."): attention_ms(args.preset, dt) for dt in (torch.bfloat16, torch.float32)
+    }
+    print(f"attention fwd+bwd, 1 thread: bf16 {attention['bfloat16']:.1f} ms, fp32 {attention['float32']:.1f} ms "
+          f"(bf16 / fp32 = {attention['bfloat16'] / attention['float32']:.2f})")  # fmt: skip
+    results["attention_fwd_bwd_ms_1thread"] = attention
     RESULTS.mkdir(exist_ok=True)
     out = RESULTS / f"train_{preset.name}.json"
     out.write_text(json.dumps({"preset": preset.name, "batch_size": preset.batch_size, "steps": args.steps,
