@@ -90,6 +90,22 @@ def test_fast_path_stays_close_to_fp32(run_dir: Path) -> None:
         assert all(b.dtype == torch.float32 for b in fast.model.normalizer.buffers())
 
 
+def test_compiled_path_freezes_weights_and_matches_eager(run_dir: Path) -> None:
+    eager = Forecaster.load(run_dir, fast=False)
+    compiled = Forecaster.load(run_dir, fast=False, compile=True)
+    ep = synthetic_episode(54)
+    h = eager.new_history()
+    h.extend(ep.state_vec[:60], ep.action_vec[:60])
+    a, b = eager.forecast(h), compiled.forecast(h)
+    np.testing.assert_allclose(b.states, a.states, atol=1e-4)
+    np.testing.assert_allclose(b.actions, a.actions, atol=1e-4)
+    import torch._inductor.config as inductor_config
+
+    assert not inductor_config.freezing  # frozen only while the forecaster compiles and calls, not globally
+    h.append(ep.state_vec[60], ep.action_vec[60])  # a longer history: the same fixed-length graph, no recompile
+    np.testing.assert_allclose(compiled.forecast(h).actions, eager.forecast(h).actions, atol=1e-4)
+
+
 def test_errors_for_bad_inputs_and_windows_that_do_not_fit(run_dir: Path) -> None:
     fc = Forecaster.load(run_dir, fast=False)
     with pytest.raises(ConfigError, match="empty history"):
