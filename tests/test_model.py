@@ -120,3 +120,29 @@ def test_tiny_model_overfits_a_handful_of_windows() -> None:
         opt.step()
     last = float(loss_now().detach())
     assert last < 0.1 * first, (first, last)
+
+
+def test_actor_embedding_reads_masked_steps_only_and_starts_as_a_no_op() -> None:
+    from assistive_teleop.train.loop import with_actor_embedding
+
+    torch.manual_seed(0)
+    plain = ForecastTransformer(TINY).eval()
+    grown = with_actor_embedding(plain).eval()
+    assert grown.cfg.condition_on_actor and not plain.cfg.condition_on_actor
+    state, action, tokens, observed = _inputs()
+    robot = torch.zeros_like(tokens)
+    # Zero-initialised: a model that gains the embedding forecasts exactly as before, whoever acts.
+    assert torch.equal(plain(state, action, tokens, observed)[0], grown(state, action, tokens, observed, robot)[0])
+    assert grown.actor_emb is not None
+    torch.nn.init.normal_(grown.actor_emb.weight)  # as after training
+    expert = grown(state, action, tokens, observed)[0]  # None: the expert everywhere (what a forecast asks for)
+    assert torch.equal(expert, grown(state, action, tokens, observed, torch.ones_like(tokens))[0])
+    past_robot = torch.where(observed, 0, 1)  # who acted in the past is not read
+    assert torch.equal(expert, grown(state, action, tokens, observed, past_robot)[0])
+    assert not torch.allclose(expert[:, 20:], grown(state, action, tokens, observed, robot)[0][:, 20:])
+
+
+def test_configs_written_before_the_actor_field_still_load() -> None:
+    d = TINY.to_dict()
+    del d["condition_on_actor"]
+    assert ModelConfig.from_dict(d) == TINY

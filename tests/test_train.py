@@ -169,6 +169,11 @@ def test_train_and_finetune_commands_read_stores_and_record_their_data(
     main(["finetune", "--init", str(out / "best"), "--data", str(store), "--out", str(ft), "--steps", "1"])
     rec = json.loads((ft / "best" / "config.json").read_text())["training"]
     assert rec["preset"] == "cpu-finetune" and rec["init"] == str(out / "best")
+    actor = tmp_path / "ft_actor"  # a model without the who-acts embedding gains it when fine-tuned with it
+    main(["finetune", "--init", str(out / "best"), "--data", str(store), "--out", str(actor), "--steps", "1",
+          "--condition-on-actor"])  # fmt: skip
+    assert load_checkpoint(actor / "best").model.cfg.condition_on_actor
+    assert "--condition-on-actor" in json.loads((actor / "best" / "config.json").read_text())["training"]["command"]
     with pytest.raises(SystemExit) as exit_info:  # the CLI prints the project error, no traceback
         main(["train", "--data", str(tmp_path / "missing.hdf5"), "--out", str(tmp_path / "x")])
     assert exit_info.value.code == 2

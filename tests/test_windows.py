@@ -142,3 +142,16 @@ def test_collected_gripper_factor_scales_the_gripper_weight_of_assisted_steps_on
     assert b.loss_weight[1].max() == 2.0  # the pose losses keep the step weights
     with pytest.raises(ConfigError):
         StepWeights(collected_gripper=-0.5)
+
+
+def test_windows_say_who_acted_robot_zero_expert_one() -> None:
+    ep = synthetic_episode(5)
+    n = len(ep)
+    mode = np.full(n, spec.ActionMode.ROBOT, np.int8)
+    mode[n // 2 :] = spec.ActionMode.HUMAN
+    assisted = dataclasses.replace(ep, action_mode=mode)
+    sampler = WindowSampler([ep, assisted], n + 10, (1, 5), RES, NTOK)
+    b = sampler.make(np.array([0, 1]), np.array([0, 0]), np.array([3, 3]))
+    assert np.all(b.actor[0] == 1)  # a demonstration: the expert throughout
+    np.testing.assert_array_equal(b.actor[1, :n], (mode != spec.ActionMode.ROBOT).astype(np.int64))
+    assert np.all(b.actor[1, n:] == 1)  # padding (never in the loss)

@@ -125,6 +125,7 @@ class WindowBatch:
     past_len: NDArray[np.int64]  # (B,) T_p
     weight: NDArray[np.float32]  # (B, T) per-step loss weight (StepWeights), 0 on padding
     gripper_factor: NDArray[np.float32]  # (B, T) extra factor on the gripper losses (StepWeights.collected_gripper)
+    actor: NDArray[np.int64]  # (B, T) who acted: 0 the robot, 1 the expert (demonstration or intervention)
 
     @property
     def loss_mask(self) -> NDArray[np.bool_]:
@@ -194,6 +195,7 @@ class WindowSampler:
         collected = np.concatenate([ep.action_mode != spec.ActionMode.DEMO for ep in usable])
         factor = 1.0 if weights is None else weights.collected_gripper
         self._gripper_factor = np.where(collected, factor, 1.0).astype(np.float32)
+        self._actor = np.concatenate([ep.action_mode != spec.ActionMode.ROBOT for ep in usable]).astype(np.int64)
 
     @property
     def num_episodes(self) -> int:
@@ -234,6 +236,7 @@ class WindowSampler:
             past_len=past.astype(np.int64),
             weight=np.where(valid, self._weight[idx], 0.0).astype(np.float32),
             gripper_factor=self._gripper_factor[idx],
+            actor=np.where(valid, self._actor[idx], 1),
         )
 
 

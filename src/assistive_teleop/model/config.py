@@ -10,6 +10,9 @@ from assistive_teleop.errors import CheckpointError, ConfigError
 
 __all__ = ["ModelConfig"]
 
+# Fields added after checkpoints were shipped, with the value that reproduces the older models exactly.
+_ADDED_LATER: dict[str, Any] = {"condition_on_actor": False}
+
 
 @dataclass(frozen=True)
 class ModelConfig:
@@ -33,6 +36,10 @@ class ModelConfig:
     position_resolution: float = 0.05  # metres of summed corner travel per token
     num_position_tokens: int = 1024
     mlp_ratio: int = 4
+    # Beyond the paper: masked future steps also carry who acts there (robot or expert, a learned embedding,
+    # zero at initialisation), so that assisted episodes can teach what the expert does without blurring it
+    # with the robot's own steps; a forecast always asks for the expert. results/cpu/continual/README.md.
+    condition_on_actor: bool = False
     state_dim: int = spec.STATE_DIM
     action_dim: int = spec.ACTION_DIM
 
@@ -67,6 +74,7 @@ class ModelConfig:
     def from_dict(cls, d: dict[str, Any]) -> ModelConfig:
         """Rebuild from ``to_dict`` output; a missing or unknown field raises CheckpointError naming it."""
         names = {f.name for f in fields(cls)}
+        d = {**_ADDED_LATER, **d}
         missing = sorted(names - d.keys())
         unknown = sorted(d.keys() - names)
         if missing:

@@ -96,6 +96,8 @@ class ForecastTransformer(nn.Module):
         # F_n: distance tokens plus one reserved token for masked steps; F_i: index in the window.
         self.pos_emb = nn.Embedding(cfg.num_position_tokens + 1, half) if cfg.use_position_token else None
         self.index_emb = nn.Embedding(cfg.block_size, half) if cfg.use_index_embedding else None
+        # Who acts at a masked step: 0 robot, 1 expert (a demonstration or a person's intervention).
+        self.actor_emb = nn.Embedding(2, half) if cfg.condition_on_actor else None
         self.ln_in = nn.LayerNorm(cfg.n_embd)
         self.drop = nn.Dropout(cfg.dropout)
         self.blocks = nn.ModuleList([Block(cfg) for _ in range(cfg.n_layer)])
@@ -106,6 +108,8 @@ class ForecastTransformer(nn.Module):
         for name, p in self.named_parameters():
             if name.endswith("proj.weight"):  # GPT-2: scale residual projections by depth
                 nn.init.normal_(p, mean=0.0, std=0.02 / math.sqrt(2 * cfg.n_layer))
+        if self.actor_emb is not None:  # zero: a model gaining the embedding keeps its function at first
+            nn.init.zeros_(self.actor_emb.weight)
 
     @staticmethod
     def _init_weights(m: nn.Module) -> None:
@@ -125,6 +129,7 @@ class ForecastTransformer(nn.Module):
         action: torch.Tensor,
         tokens: torch.Tensor,
         observed: torch.Tensor,
+        actor: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Predict every step of the window.
 
@@ -133,6 +138,8 @@ class ForecastTransformer(nn.Module):
             action: (B, T, 8) window-frame actions; only steps with ``observed`` are read.
             tokens: (B, T) int64 quantised cumulative corner distance; only observed steps are read.
             observed: (B, T) bool, True for the T_p past steps.
+            actor: (B, T) int64, who acts at each masked step (0 robot, 1 expert), read only with
+                ``cfg.condition_on_actor`` and only on masked steps; None: the expert everywhere (a forecast).
 
         Returns:
             (B, T, 36) states and (B, T, 8) actions, un-normalised fp32 in the window frame; the gripper
@@ -152,6 +159,9 @@ class ForecastTransformer(nn.Module):
             n_emb = n_emb + self.pos_emb(tok)  # (B, T, C/2)
         if self.index_emb is not None:
             n_emb = n_emb + self.index_emb(torch.arange(n_steps, device=state.device))  # (T, C/2) broadcast
+        if self.actor_emb is not None:
+            who = actor if actor is not None else torch.ones_like(tokens)  # (B, T)
+            n_emb = n_emb + torch.where(obs, 0.0, self.actor_emb(who))  # (B, T, C/2), masked steps only
         x = self.drop(self.ln_in(torch.cat([s_emb + n_emb, a_emb + n_emb], dim=-1)))  # (B, T, C)
         for block in self.blocks:
             x = block(x)  # (B, T, C)

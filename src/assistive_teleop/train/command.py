@@ -59,6 +59,9 @@ class TrainCommand:
     collected_gripper_weight: float = 1.0
     """Extra factor on the gripper losses of every assisted-episode step (0: learn their paths, not their
     gripper timing)."""
+    condition_on_actor: bool = False
+    """Tell the model who acts at each future step (robot or expert) and forecast the expert (beyond the
+    paper, for learning from assisted episodes; a model without the embedding gains it, zero-initialised)."""
 
 
 @dataclass(frozen=True)
@@ -90,6 +93,9 @@ class FinetuneCommand:
     collected_gripper_weight: float = 1.0
     """Extra factor on the gripper losses of every assisted-episode step (0: learn their paths, not their
     gripper timing)."""
+    condition_on_actor: bool = False
+    """Tell the model who acts at each future step (robot or expert) and forecast the expert (beyond the
+    paper, for learning from assisted episodes; a model without the embedding gains it, zero-initialised)."""
 
 
 def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]]:
@@ -167,7 +173,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
     budget = None if cmd.time_budget_min is None else 60.0 * cmd.time_budget_min
     result = train(
         preset, train_eps, valid_eps, cmd.out, init=cmd.init, steps=cmd.steps, time_budget_s=budget,
-        budget_clock=cmd.budget_clock, seed=cmd.seed, record=record,
+        budget_clock=cmd.budget_clock, seed=cmd.seed, record=record, condition_on_actor=cmd.condition_on_actor,
     )  # fmt: skip
     v = result.best_valid
     print(

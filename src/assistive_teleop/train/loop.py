@@ -18,7 +18,7 @@ import os
 import sys
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -80,14 +80,23 @@ def batch_to_torch(b: WindowBatch, device: torch.device) -> dict[str, torch.Tens
         "gripper_mask": torch.from_numpy(b.gripper_loss_weight).to(device),  # (B, T) x collected-gripper factor
         "object_mask": torch.from_numpy(b.object_mask).to(device),  # (B, T, J)
         "extents": torch.from_numpy(b.extents).to(device),  # (B, J, 3)
+        "actor": torch.from_numpy(b.actor).to(device),  # (B, T) 0 robot, 1 expert
     }
+
+
+def with_actor_embedding(model: ForecastTransformer) -> ForecastTransformer:
+    """A copy of ``model`` with the who-acts embedding added (zero, so its forecasts are unchanged)."""
+    grown = ForecastTransformer(replace(model.cfg, condition_on_actor=True), model.normalizer)
+    missing, unexpected = grown.load_state_dict(model.state_dict(), strict=False)
+    assert missing == ["actor_emb.weight"] and not unexpected, (missing, unexpected)
+    return grown
 
 
 def _loss(
     model: torch.nn.Module, t: dict[str, torch.Tensor], preset: TrainPreset, bf16: bool
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor], torch.Tensor]:
     with autocast(t["state"].device, bf16):
-        pred_s, pred_a = model(t["state"], t["action"], t["tokens"], t["observed"])
+        pred_s, pred_a = model(t["state"], t["action"], t["tokens"], t["observed"], t["actor"])
     loss, terms = forecast_loss(
         pred_s,
         pred_a,
@@ -189,11 +198,14 @@ def train(
     seed: int = 0,
     record: dict[str, Any] | None = None,
     progress: bool = True,
+    condition_on_actor: bool = False,
 ) -> TrainResult:
     """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
 
     With ``init`` the model config and normalisation statistics come from that checkpoint (the fine-tuned
     model keeps the function it starts from); otherwise from ``preset`` and the training episodes.
+    ``condition_on_actor`` gives the model the who-acts embedding (``ModelConfig.condition_on_actor``); an
+    ``init`` model without one gains it, zero-initialised.
     """
     out = Path(out)
     rank, world, device = _distributed()
@@ -212,12 +224,14 @@ def train(
     if init is not None:
         loaded = ckpt.load_checkpoint(init)
         model = loaded.model
+        if condition_on_actor and not model.cfg.condition_on_actor:
+            model = with_actor_embedding(model)
         if model.cfg.block_size < preset.window:
             raise ConfigError(
                 f"--init model has block_size {model.cfg.block_size} < the preset's window {preset.window}"
             )
     else:
-        cfg = preset.model
+        cfg = replace(preset.model, condition_on_actor=True) if condition_on_actor else preset.model
         stats_sampler = WindowSampler(
             train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens
         )
