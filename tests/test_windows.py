@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from assistive_teleop import geometry, spec
+from assistive_teleop.data.episode import Episode
 from assistive_teleop.data.windows import (
     StepWeights,
     WindowSampler,
@@ -110,12 +111,17 @@ def test_step_weights_drop_the_robot_steps_before_each_take_over_and_weigh_up_th
         StepWeights(human=-1.0)
 
 
+def _assisted(seed: int) -> Episode:
+    """A synthetic episode driven by the robot for its first half and by a person for the second."""
+    ep = synthetic_episode(seed)
+    mode = np.full(len(ep), spec.ActionMode.ROBOT, np.int8)
+    mode[len(ep) // 2 :] = spec.ActionMode.HUMAN
+    return dataclasses.replace(ep, action_mode=mode)
+
+
 def test_sampled_windows_carry_the_step_weights() -> None:
-    ep = synthetic_episode(2)
-    n = len(ep)
-    mode = np.full(n, spec.ActionMode.ROBOT, np.int8)
-    mode[n // 2 :] = spec.ActionMode.HUMAN
-    ep = dataclasses.replace(ep, action_mode=mode)
+    ep = _assisted(2)
+    n, mode = len(ep), ep.action_mode
     cfg = StepWeights(human=2.0, pre_intervention_s=1.0)
     b = WindowSampler([ep], n + 10, (1, 5), RES, NTOK, cfg).make(np.array([0]), np.array([0]), np.array([3]))
     np.testing.assert_array_equal(b.weight[0, :n], step_weights(mode, cfg))
@@ -129,11 +135,7 @@ def test_sampled_windows_carry_the_step_weights() -> None:
 
 def test_collected_gripper_factor_scales_the_gripper_weight_of_assisted_steps_only() -> None:
     demo = synthetic_episode(3)
-    assisted = synthetic_episode(4)
-    n = len(assisted)
-    mode = np.full(n, spec.ActionMode.ROBOT, np.int8)
-    mode[n // 2 :] = spec.ActionMode.HUMAN
-    assisted = dataclasses.replace(assisted, action_mode=mode)
+    assisted = _assisted(4)
     cfg = StepWeights(human=2.0, pre_intervention_s=0.0, collected_gripper=0.25)
     sampler = WindowSampler([demo, assisted], 300, (1, 5), RES, NTOK, cfg)
     b = sampler.make(np.array([0, 1]), np.array([0, 0]), np.array([3, 3]))
@@ -145,11 +147,8 @@ def test_collected_gripper_factor_scales_the_gripper_weight_of_assisted_steps_on
 
 
 def test_windows_say_who_acted_robot_zero_expert_one() -> None:
-    ep = synthetic_episode(5)
-    n = len(ep)
-    mode = np.full(n, spec.ActionMode.ROBOT, np.int8)
-    mode[n // 2 :] = spec.ActionMode.HUMAN
-    assisted = dataclasses.replace(ep, action_mode=mode)
+    ep, assisted = synthetic_episode(5), _assisted(5)
+    n, mode = len(ep), assisted.action_mode
     sampler = WindowSampler([ep, assisted], n + 10, (1, 5), RES, NTOK)
     b = sampler.make(np.array([0, 1]), np.array([0, 0]), np.array([3, 3]))
     assert np.all(b.actor[0] == 1)  # a demonstration: the expert throughout
