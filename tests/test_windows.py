@@ -154,3 +154,22 @@ def test_windows_say_who_acted_robot_zero_expert_one() -> None:
     assert np.all(b.actor[0] == 1)  # a demonstration: the expert throughout
     np.testing.assert_array_equal(b.actor[1, :n], (mode != spec.ActionMode.ROBOT).astype(np.int64))
     assert np.all(b.actor[1, n:] == 1)  # padding (never in the loss)
+
+
+def test_forecast_anchored_windows_start_where_a_rollout_would() -> None:
+    ep = synthetic_episode(6)
+    n = len(ep)
+    assert n > 64 + 30  # longer than the window, as most task demonstrations are than the cpu preset's
+    sampler = WindowSampler([ep], 64, (10, 30), RES, NTOK, anchor="forecast")
+    b = sampler.sample(4000, np.random.default_rng(0))
+    forecast_point = b.start + b.past_len
+    # A window with less than the shortest past drawn (10) starts at the episode's first step, as a rollout's.
+    assert np.all(b.start[b.past_len < 10] == 0) and np.any(b.past_len < 10)
+    assert np.all(b.past_len == np.minimum(forecast_point, b.past_len.clip(10)))
+    assert b.past_len.min() == 1 and b.past_len.max() == 30
+    assert forecast_point.min() == 1 and forecast_point.max() == n - 1  # every step can be the first predicted
+    # "start" anchoring gives windows that begin mid-episode with a short past, which a rollout never shows.
+    uniform = WindowSampler([ep], 64, (10, 30), RES, NTOK).sample(4000, np.random.default_rng(0))
+    assert np.any((uniform.start > 0) & (uniform.past_len < 30))
+    with pytest.raises(ConfigError, match="anchor"):
+        WindowSampler([ep], 64, (10, 30), RES, NTOK, anchor="middle")  # type: ignore[arg-type]

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -123,6 +124,7 @@ class WindowBatch:
     extents: NDArray[np.float32]  # (B, NUM_SLOTS, 3) object box sizes
     reference: NDArray[np.float64]  # (B, 7) world pose of the window frame (EE at T_p - 1)
     past_len: NDArray[np.int64]  # (B,) T_p
+    start: NDArray[np.int64]  # (B,) the episode step of each window's first step
     weight: NDArray[np.float32]  # (B, T) per-step loss weight (StepWeights), 0 on padding
     gripper_factor: NDArray[np.float32]  # (B, T) extra factor on the gripper losses (StepWeights.collected_gripper)
     actor: NDArray[np.int64]  # (B, T) who acted: 0 the robot, 1 the expert (demonstration or intervention)
@@ -156,6 +158,12 @@ class WindowSampler:
             future step remains. The paper uses (1, 350) with T_s = 400.
         token_resolution, num_tokens: the position-token quantisation (``ModelConfig``).
         weights: per-step loss weights by who controlled (default ``StepWeights()``; None: all 1).
+        anchor: where a window starts. ``"start"``: uniformly in [0, L - T_s], then T_p ~ U(past_range).
+            ``"forecast"``: as the rollout places it. The forecast point c (the first step to predict) is drawn
+            uniformly over the episode, P ~ U(past_range), T_p = min(c, P), and the window starts at c - T_p.
+            A window with fewer than P past steps then always starts at the episode's first step, as every
+            rollout window does until T_p steps have been executed. With "start", an episode longer than
+            T_s gives windows that start mid-episode with a short past, which a rollout never shows the model.
     """
 
     def __init__(
@@ -166,7 +174,11 @@ class WindowSampler:
         token_resolution: float,
         num_tokens: int,
         weights: StepWeights | None = StepWeights(),
+        anchor: Literal["start", "forecast"] = "start",
     ) -> None:
+        if anchor not in ("start", "forecast"):
+            raise ConfigError(f"anchor must be 'start' or 'forecast', got {anchor!r}")
+        self.anchor = anchor
         lo, hi = past_range
         if window < 2:
             raise ConfigError(f"window (T_s) must be at least 2 steps, got {window}")
@@ -205,6 +217,10 @@ class WindowSampler:
         """``batch_size`` random windows; episodes are drawn in proportion to their length."""
         ep = rng.choice(self.num_episodes, size=batch_size, p=self.lengths / self.lengths.sum())
         L = self.lengths[ep]
+        if self.anchor == "forecast":
+            c = rng.integers(1, L)  # (B,) first predicted step: 1 .. L - 1
+            past = np.minimum(c, rng.integers(self.past_range[0], self.past_range[1] + 1, size=batch_size))  # (B,)
+            return self.make(ep, c - past, past)
         start = rng.integers(0, np.maximum(L - self.window, 0) + 1)  # (B,)
         n_real = np.minimum(self.window, L - start)  # (B,)
         hi = np.minimum(self.past_range[1], n_real - 1)
@@ -234,6 +250,7 @@ class WindowSampler:
             extents=self._extents[ep],
             reference=ref,
             past_len=past.astype(np.int64),
+            start=start.astype(np.int64),
             weight=np.where(valid, self._weight[idx], 0.0).astype(np.float32),
             gripper_factor=self._gripper_factor[idx],
             actor=np.where(valid, self._actor[idx], 1),

@@ -62,6 +62,11 @@ class TrainCommand:
     condition_on_actor: bool = False
     """Tell the model who acts at each future step (robot or expert) and forecast the expert (beyond the
     paper, for learning from assisted episodes; a model without the embedding gains it, zero-initialised)."""
+    window_anchor: Literal["start", "forecast"] = "start"
+    """Where training windows start: "start" uniformly over the episode, "forecast" as the rollout places them
+    (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
+    past_range: tuple[int, int] | None = None
+    """T_p ~ U(min, max) for training windows (default: the preset's)."""
 
 
 @dataclass(frozen=True)
@@ -96,6 +101,11 @@ class FinetuneCommand:
     condition_on_actor: bool = False
     """Tell the model who acts at each future step (robot or expert) and forecast the expert (beyond the
     paper, for learning from assisted episodes; a model without the embedding gains it, zero-initialised)."""
+    window_anchor: Literal["start", "forecast"] = "start"
+    """Where training windows start: "start" uniformly over the episode, "forecast" as the rollout places them
+    (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
+    past_range: tuple[int, int] | None = None
+    """T_p ~ U(min, max) for training windows (default: the preset's)."""
 
 
 def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]]:
@@ -160,7 +170,9 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
         robot=cmd.robot_weight,
         collected_gripper=cmd.collected_gripper_weight,
     )
-    preset = dataclasses.replace(preset, step_weights=weights)
+    preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor)
+    if cmd.past_range is not None:
+        preset = dataclasses.replace(preset, past_range=(cmd.past_range[0], cmd.past_range[1]))
     train_eps, valid_eps = load_episodes(cmd.data)
     record = {
         "command": _command_line(cmd, "finetune" if isinstance(cmd, FinetuneCommand) else "train"),

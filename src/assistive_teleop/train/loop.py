@@ -161,7 +161,7 @@ def _fixed_windows(episodes: Sequence[Episode], preset: TrainPreset, n: int, see
     cfg = preset.model
     sampler = WindowSampler(
         episodes, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
-        preset.step_weights,
+        preset.step_weights, preset.window_anchor,
     )  # fmt: skip
     rng = np.random.default_rng(seed)
     size = min(64, n)
@@ -233,14 +233,15 @@ def train(
     else:
         cfg = replace(preset.model, condition_on_actor=True) if condition_on_actor else preset.model
         stats_sampler = WindowSampler(
-            train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens
-        )
+            train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
+            anchor=preset.window_anchor,
+        )  # fmt: skip
         model = ForecastTransformer(cfg, Normalizer(**window_statistics(stats_sampler, seed=seed)))
     cfg = model.cfg
     model.to(device).train()
     sampler = WindowSampler(
         train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
-        preset.step_weights,
+        preset.step_weights, preset.window_anchor,
     )  # fmt: skip
     valid_batches = _fixed_windows(valid_eps, preset, preset.eval_windows, seed=12345)
     opt = torch.optim.AdamW(

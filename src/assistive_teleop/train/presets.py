@@ -64,6 +64,8 @@ class TrainPreset:
     bf16: bool = True  # bf16 autocast where the CPU supports it
     # Per-step loss weights by who controlled (assisted episodes); demonstrations all weigh 1.
     step_weights: StepWeights = field(default_factory=StepWeights)
+    # Where training windows start (data.windows.WindowSampler): "start" uniformly, or "forecast" as a rollout.
+    window_anchor: Literal["start", "forecast"] = "start"
 
     def __post_init__(self) -> None:
         metrics = ("ee_ade", "loss", "ee", "target", "objects", "gripper", "cmd")
