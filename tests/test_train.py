@@ -245,6 +245,7 @@ def test_finetune_collected_continues_on_new_episodes_and_the_models_own_data(
     rec = json.loads((best / "config.json").read_text())["training"]
     assert [d["path"] for d in rec["data"]] == [str(collected), str(demos)]
     assert rec["init"] == str(tmp_path / "run" / "best") and rec["preset"] == "cpu-finetune"
+    assert "--window-anchor forecast --past-range 120 120" in rec["command"]  # windows placed as in a rollout
     with pytest.raises(ConfigError, match="preset 'tiny'"):
         finetune_collected(tiny_checkpoint, collected, minutes=0.03, out=tmp_path / "no")
 

@@ -214,6 +214,8 @@ def finetune_collected(checkpoint: Path, collected: Path, minutes: float, out: P
     import json
     import time
 
+    from assistive_teleop.train.presets import get_preset
+
     meta = json.loads((checkpoint / "config.json").read_text())
     training = meta.get("training", {})
     preset = str(training.get("preset", "")).removesuffix("-finetune")
@@ -229,9 +231,12 @@ def finetune_collected(checkpoint: Path, collected: Path, minutes: float, out: P
     if out is None:
         out = collected.with_name(f"{collected.stem}_finetuned_{time.strftime('%Y%m%d-%H%M%S')}")
     print(f"fine-tuning {checkpoint} on {', '.join(map(str, data))} for {minutes} min -> {out}", flush=True)
+    # Forecast-anchored windows: assisted episodes run longer than the demos, and start-anchored windows of
+    # them collapsed autonomous success (stack: 0.02 against 0.26 anchored; results/cpu/continual/README.md).
+    past = get_preset(preset).rollout_past
     cmd = FinetuneCommand(
         init=checkpoint, data=tuple(data), out=out, preset=preset,  # type: ignore[arg-type]
-        time_budget_min=minutes, warmup_steps=100,
+        time_budget_min=minutes, warmup_steps=100, window_anchor="forecast", past_range=(past, past),
     )  # fmt: skip
     run_finetune(cmd)
     return out / "best"
