@@ -54,6 +54,20 @@ def _wait(cond: Callable[[], bool], what: str, timeout: float = 60.0) -> None:
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
+def _settled(read: Callable[[], np.ndarray], what: str, quiet: float = 1.0, timeout: float = 30.0) -> np.ndarray:
+    """``read()`` once it has not changed for ``quiet`` seconds."""
+    t_end = time.monotonic() + timeout
+    value, since = read(), time.monotonic()
+    while time.monotonic() < t_end:
+        time.sleep(0.05)
+        now = read()
+        if not np.array_equal(now, value):
+            value, since = now, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return value
+    raise AssertionError(f"{what} did not settle within {timeout} s")
+
+
 def _settled_screenshot(page, timeout: float = 20.0) -> bytes:
     """A screenshot once the page has finished redrawing: two in a row, half a second apart, are identical.
 
@@ -195,7 +209,8 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
                 time.sleep(0.05)
             page.mouse.up()
             _wait(lambda: float((session._human_goal[:3] - start[:3]) @ axis) > 0.02, "the gizmo drag", timeout=30)
-            goal = session._human_goal.copy()
+            # On a loaded machine the drag's last events can still be arriving: take the goal once it settles.
+            goal = _settled(lambda: session._human_goal.copy(), "the gizmo goal")
             _wait(lambda: np.allclose(session.view().target[:3], goal[:3], atol=1e-6), "the arm target to reach it")
             if session.view().gripper_cmd == 1.0:  # the model had already commanded a close: open it first
                 page.get_by_role("button", name=re.compile(r"Gripper: open")).click()
