@@ -45,9 +45,9 @@ class SelfAttention(nn.Module):
         v = v.view(B, T, self.n_head, C // self.n_head).transpose(1, 2)  # (B, nh, T, hs)
         p = self.dropout if self.training else 0.0
         if q.device.type == "cpu" and q.dtype == torch.bfloat16 and torch.is_grad_enabled():
-            # On CPU the bf16 flash-attention backward is about 2x slower than the fp32 one (cpu preset: 56 vs
-            # 35 ms per layer and step, benchmarks/bench_train.py), while its forward is 2x faster; so training
-            # runs attention in fp32 and inference keeps bf16.
+            # On CPU the bf16 flash-attention forward + backward is about 2x slower than the fp32 one (cpu
+            # preset: 62.6 vs 32.9 ms per layer and step, benchmarks/bench_train.py), while its forward alone
+            # is 2x faster; so training runs attention in fp32 and inference keeps bf16.
             with torch.autocast("cpu", enabled=False):
                 y = F.scaled_dot_product_attention(q.float(), k.float(), v.float(), dropout_p=p, is_causal=self.causal)
             y = y.to(q.dtype)

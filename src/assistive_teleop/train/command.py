@@ -23,8 +23,33 @@ if TYPE_CHECKING:
 __all__ = ["FinetuneCommand", "TrainCommand", "load_episodes", "run_finetune", "run_train"]
 
 
+@dataclass(frozen=True, kw_only=True)
+class _LossAndWindowOptions:
+    """What ``train`` and ``finetune`` share: the loss terms, the step weights, the training windows."""
+
+    object_loss: bool = True
+    """Train on the object-pose corner loss too (--no-object-loss: the paper's ablation)."""
+    human_weight: float = 2.0
+    """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
+    pre_intervention_s: float = 10.0
+    """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
+    robot_weight: float = 1.0
+    """Loss weight of the robot's own steps in assisted episodes (0: learn from demos and interventions only)."""
+    collected_gripper_weight: float = 1.0
+    """Extra factor on the gripper losses of every assisted-episode step (0: learn their paths, not their
+    gripper timing)."""
+    condition_on_actor: bool = False
+    """Tell the model who acts at each future step (robot or expert) and forecast the expert (beyond the
+    paper, for learning from assisted episodes; a model without the embedding gains it, zero-initialised)."""
+    window_anchor: Literal["start", "forecast"] = "start"
+    """Where training windows start: "start" uniformly over the episode, "forecast" as the rollout places them
+    (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
+    past_range: tuple[int, int] | None = None
+    """T_p ~ U(min, max) for training windows (default: the preset's)."""
+
+
 @dataclass(frozen=True)
-class TrainCommand:
+class TrainCommand(_LossAndWindowOptions):
     """Train the forecaster on episode stores; writes OUT/best (use this), OUT/last (resumable), OUT/tb.
 
     Re-running the same command after an interruption resumes from OUT/last.
@@ -48,29 +73,10 @@ class TrainCommand:
     seed: int = 0
     threads: int | None = None
     """torch CPU threads (default: torch's choice)."""
-    object_loss: bool = True
-    """Train on the object-pose corner loss too (--no-object-loss: the paper's ablation)."""
-    human_weight: float = 2.0
-    """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
-    pre_intervention_s: float = 10.0
-    """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
-    robot_weight: float = 1.0
-    """Loss weight of the robot's own steps in assisted episodes (0: learn from demos and interventions only)."""
-    collected_gripper_weight: float = 1.0
-    """Extra factor on the gripper losses of every assisted-episode step (0: learn their paths, not their
-    gripper timing)."""
-    condition_on_actor: bool = False
-    """Tell the model who acts at each future step (robot or expert) and forecast the expert (beyond the
-    paper, for learning from assisted episodes; a model without the embedding gains it, zero-initialised)."""
-    window_anchor: Literal["start", "forecast"] = "start"
-    """Where training windows start: "start" uniformly over the episode, "forecast" as the rollout places them
-    (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
-    past_range: tuple[int, int] | None = None
-    """T_p ~ U(min, max) for training windows (default: the preset's)."""
 
 
 @dataclass(frozen=True)
-class FinetuneCommand:
+class FinetuneCommand(_LossAndWindowOptions):
     """Fine-tune a pretrained forecaster (the paper's constant 5e-5 schedule, scaled per preset)."""
 
     init: Annotated[Path, tyro.conf.arg(aliases=("--checkpoint",))]
@@ -87,25 +93,6 @@ class FinetuneCommand:
     """Ramp the rate up over this many steps first (use it when continuing from a converged model)."""
     seed: int = 0
     threads: int | None = None
-    object_loss: bool = True
-    """Train on the object-pose corner loss too (--no-object-loss: the paper's ablation)."""
-    human_weight: float = 2.0
-    """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
-    pre_intervention_s: float = 10.0
-    """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
-    robot_weight: float = 1.0
-    """Loss weight of the robot's own steps in assisted episodes (0: learn from demos and interventions only)."""
-    collected_gripper_weight: float = 1.0
-    """Extra factor on the gripper losses of every assisted-episode step (0: learn their paths, not their
-    gripper timing)."""
-    condition_on_actor: bool = False
-    """Tell the model who acts at each future step (robot or expert) and forecast the expert (beyond the
-    paper, for learning from assisted episodes; a model without the embedding gains it, zero-initialised)."""
-    window_anchor: Literal["start", "forecast"] = "start"
-    """Where training windows start: "start" uniformly over the episode, "forecast" as the rollout places them
-    (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
-    past_range: tuple[int, int] | None = None
-    """T_p ~ U(min, max) for training windows (default: the preset's)."""
 
 
 def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]]:
@@ -135,7 +122,8 @@ def _seeds_by_task(episodes: list[Episode]) -> dict[str, list[int]]:
 def _command_line(cmd: TrainCommand | FinetuneCommand, name: str) -> str:
     """The canonical command that reproduces this run (argv may be a test runner's or torchrun's)."""
     parts = ["assistive-teleop", name]
-    for f in fields(cmd):
+    shared = {f.name for f in fields(_LossAndWindowOptions)}
+    for f in sorted(fields(cmd), key=lambda f: f.name in shared):  # the command's own flags first
         v = getattr(cmd, f.name)
         if v is None:
             continue
