@@ -114,6 +114,44 @@ def test_time_budget_stops_training(tmp_path: Path) -> None:
     assert (tmp_path / "run" / "best" / "model.safetensors").is_file()
 
 
+def test_schedule_that_follows_the_budget_anneals_when_the_time_is_up(tmp_path: Path) -> None:
+    from assistive_teleop.train.checkpoint import load_checkpoint
+    from assistive_teleop.train.presets import Schedule
+
+    s = Schedule(lr_start=1e-3, lr_end=1e-5, decay_steps=1_000_000, follow_budget=True)
+    assert s.lr(10, 0.5) == pytest.approx(5.05e-4) and s.lr(10, 1.2) == pytest.approx(1e-5)
+    assert s.lr(10) == pytest.approx(s.lr(10, 0.0), rel=1e-4)  # no budget: the step schedule
+    assert Schedule(lr_start=1e-3, lr_end=1e-5, decay_steps=100).lr(10, 0.9) == pytest.approx(9.01e-4)
+    preset = replace(TINY, schedule=s, eval_every=1000, checkpoint_every=1000)
+    r = train(
+        preset, TRAIN, VALID, tmp_path / "run", steps=100_000, time_budget_s=3.0, budget_clock="cpu", progress=False
+    )
+    rec = load_checkpoint(tmp_path / "run" / "last").training
+    assert r.stopped_by == "time budget" and r.steps >= 10
+    # The last step ran close to the end rate, although the step schedule had barely begun.
+    assert rec["last_lr"] < 0.25 * s.lr_start and rec["schedule"]["follow_budget"] is True
+
+
+def test_train_command_learning_rate_options() -> None:
+    from assistive_teleop.train.command import FinetuneCommand, TrainCommand, _with_schedule
+    from assistive_teleop.train.presets import CPU, finetune_preset
+
+    def train_cmd(**kw: object) -> TrainCommand:
+        return TrainCommand(data=(Path("x.hdf5"),), out=Path("out"), **kw)  # type: ignore[arg-type]
+
+    assert _with_schedule(CPU, train_cmd()).schedule == CPU.schedule
+    s = _with_schedule(CPU, train_cmd(lr=1e-3, lr_end=1e-5, decay_over="budget", time_budget_min=12.0)).schedule
+    assert (s.lr_start, s.lr_end, s.follow_budget, s.decay_steps) == (1e-3, 1e-5, True, CPU.schedule.decay_steps)
+    with pytest.raises(ConfigError, match="--time-budget-min"):
+        _with_schedule(CPU, train_cmd(decay_over="budget"))
+    with pytest.raises(ConfigError, match="--lr-end"):
+        _with_schedule(CPU, train_cmd(lr_end=0.0))
+    # Fine-tuning: constant by default; --lr-end makes it decay over the run's steps.
+    ft = FinetuneCommand(init=Path("c"), data=(Path("x.hdf5"),), out=Path("o"), lr=1e-4, lr_end=1e-6, steps=300)
+    s = _with_schedule(finetune_preset(CPU, ft.lr), ft).schedule
+    assert (s.lr_start, s.lr_end, s.decay_steps, s.follow_budget) == (1e-4, 1e-6, 300, False)
+
+
 def _ddp_worker(rank: int, port: int, out: str) -> None:
     os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), RANK=str(rank), WORLD_SIZE="2")
     torch.set_num_threads(1)

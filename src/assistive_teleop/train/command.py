@@ -19,6 +19,7 @@ from assistive_teleop.errors import ConfigError, DatasetError
 if TYPE_CHECKING:
     from assistive_teleop.data.episode import Episode
     from assistive_teleop.train.loop import TrainResult
+    from assistive_teleop.train.presets import TrainPreset
 
 __all__ = ["FinetuneCommand", "TrainCommand", "load_episodes", "run_finetune", "run_train"]
 
@@ -46,6 +47,14 @@ class _LossAndWindowOptions:
     (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
     past_range: tuple[int, int] | None = None
     """T_p ~ U(min, max) for training windows (default: the preset's)."""
+    lr: float | None = None
+    """Learning rate at the start (default: the preset's; finetune: the paper's constant 5e-5, scaled like
+    the preset's pretraining rate)."""
+    lr_end: float | None = None
+    """Learning rate at the end of the decay (default: the preset's; finetune: constant, = --lr)."""
+    decay_over: Literal["steps", "budget"] | None = None
+    """What the rate decays over: the preset's decay steps, or the time budget, so that it reaches --lr-end
+    when the time is up (needs --time-budget-min; default: the preset's choice)."""
 
 
 @dataclass(frozen=True)
@@ -87,8 +96,6 @@ class FinetuneCommand(_LossAndWindowOptions):
     steps: int | None = None
     time_budget_min: float | None = None
     budget_clock: Literal["wall", "cpu"] = "wall"
-    lr: float | None = None
-    """Constant learning rate (default: the paper's 5e-5, scaled like the preset's pretraining rate)."""
     warmup_steps: int = 0
     """Ramp the rate up over this many steps first (use it when continuing from a converged model)."""
     seed: int = 0
@@ -135,6 +142,26 @@ def _command_line(cmd: TrainCommand | FinetuneCommand, name: str) -> str:
     return shlex.join(parts)
 
 
+def _with_schedule(preset: TrainPreset, cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
+    """``preset`` with the command's --lr / --lr-end / --decay-over applied to its schedule."""
+    follow = preset.schedule.follow_budget if cmd.decay_over is None else cmd.decay_over == "budget"
+    if cmd.decay_over == "budget" and cmd.time_budget_min is None:
+        raise ConfigError("--decay-over budget needs --time-budget-min (the budget the rate decays over)")
+    schedule = dataclasses.replace(preset.schedule, follow_budget=follow)
+    if cmd.lr is not None:
+        if cmd.lr <= 0:
+            raise ConfigError(f"--lr must be positive, got {cmd.lr}")
+        # finetune_preset already set a constant cmd.lr; for train, the decay starts there.
+        end = schedule.lr_end if isinstance(cmd, TrainCommand) else cmd.lr
+        schedule = dataclasses.replace(schedule, lr_start=cmd.lr, lr_end=end)
+    if cmd.lr_end is not None:
+        if cmd.lr_end <= 0:
+            raise ConfigError(f"--lr-end must be positive, got {cmd.lr_end}")
+        decay = schedule.decay_steps if schedule.lr_start != schedule.lr_end else (cmd.steps or preset.max_steps)
+        schedule = dataclasses.replace(schedule, lr_end=cmd.lr_end, decay_steps=decay)
+    return dataclasses.replace(preset, schedule=schedule)
+
+
 def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
     import torch
 
@@ -150,6 +177,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
     preset = get_preset(cmd.preset)
     if isinstance(cmd, FinetuneCommand):
         preset = finetune_preset(preset, cmd.lr, cmd.warmup_steps)
+    preset = _with_schedule(preset, cmd)
     if not cmd.object_loss:
         preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, object_loss=False))
     weights = StepWeights(

@@ -18,7 +18,7 @@ import os
 import sys
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -157,6 +157,15 @@ def _any_rank(flag: bool, world: int, device: torch.device) -> bool:
     return bool(t.item() > 0)
 
 
+def _max_over_ranks(value: float, world: int, device: torch.device) -> float:
+    """The largest ``value`` of all ranks (so that every rank steps with the same learning rate)."""
+    if world == 1:
+        return value
+    t = torch.tensor([value], dtype=torch.float64, device=device)
+    dist.all_reduce(t, op=dist.ReduceOp.MAX)
+    return float(t.item())
+
+
 def _fixed_windows(episodes: Sequence[Episode], preset: TrainPreset, n: int, seed: int) -> list[WindowBatch]:
     cfg = preset.model
     sampler = WindowSampler(
@@ -272,6 +281,8 @@ def train(
         return {
             **(record or {}),
             "preset": preset.name,
+            "schedule": asdict(preset.schedule),
+            "last_lr": lr,
             "seed": seed,
             "steps": step,
             "best_step": best_step,
@@ -306,13 +317,17 @@ def train(
 
         writer = SummaryWriter(str(out / "tb"))
     t0 = clock()
+    lr = preset.schedule.lr(step, 0.0 if time_budget_s is not None else None)
     ema = math.nan
     stopped_by = "steps"
     bar: Iterator[int] | tqdm[int] = range(step, max_steps)
     if rank == 0 and progress:
         bar = tqdm(bar, initial=step, total=max_steps, desc=f"train {preset.name}", dynamic_ncols=True)
     for i in bar:
-        lr = preset.schedule.lr(i)
+        used = None
+        if time_budget_s is not None and preset.schedule.follow_budget:
+            used = _max_over_ranks((elapsed_before + clock() - t0) / time_budget_s, world, device)
+        lr = preset.schedule.lr(i, used)
         for g in opt.param_groups:
             g["lr"] = lr
         t = batch_to_torch(sampler.sample(preset.batch_size, rng), device)

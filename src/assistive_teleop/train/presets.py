@@ -20,15 +20,26 @@ class Schedule:
     ``warmup_steps`` ramp the rate up linearly from ``lr_start / warmup_steps`` first. Fine-tuning needs it: a
     fresh AdamW state makes its first updates about ``lr`` per weight whatever the gradient, which knocked a
     trained stack model from 39.0 to 41.1 mm held-out error within 100 steps (results/cpu/continual/).
+
+    ``follow_budget``: under a time budget the decay runs over the budget instead of ``decay_steps``, so the
+    rate reaches ``lr_end`` when the time is up, however many steps that is. A run stopped by its budget
+    otherwise ends wherever the step schedule happens to be (the cpu preset's 12 minutes are ~1300 of its
+    5000 decay steps) and never anneals.
     """
 
     lr_start: float
     lr_end: float
     decay_steps: int
     warmup_steps: int = 0
+    follow_budget: bool = False
 
-    def lr(self, step: int) -> float:
-        frac = min(max(step, 0) / max(self.decay_steps, 1), 1.0)
+    def lr(self, step: int, budget_used: float | None = None) -> float:
+        """The rate at ``step``; ``budget_used`` (0..1, the fraction of the time budget spent) drives the decay
+        instead when ``follow_budget`` is set."""
+        if self.follow_budget and budget_used is not None:
+            frac = min(max(budget_used, 0.0), 1.0)
+        else:
+            frac = min(max(step, 0) / max(self.decay_steps, 1), 1.0)
         warm = min((max(step, 0) + 1) / self.warmup_steps, 1.0) if self.warmup_steps > 0 else 1.0
         return warm * (self.lr_start + frac * (self.lr_end - self.lr_start))
 
