@@ -104,6 +104,10 @@ def test_compiled_path_freezes_weights_and_matches_eager(run_dir: Path) -> None:
     assert not inductor_config.freezing  # frozen only while the forecaster compiles and calls, not globally
     h.append(ep.state_vec[60], ep.action_vec[60])  # a longer history: the same fixed-length graph, no recompile
     np.testing.assert_allclose(compiled.forecast(h).actions, eager.forecast(h).actions, atol=1e-4)
+    # A history shorter than T_p (the first seconds of an episode): the graph that predicts every step.
+    short = eager.new_history()
+    short.extend(ep.state_vec[:20], ep.action_vec[:20])
+    np.testing.assert_allclose(compiled.forecast(short).states, eager.forecast(short).states, atol=1e-4)
 
 
 def test_errors_for_bad_inputs_and_windows_that_do_not_fit(run_dir: Path) -> None:

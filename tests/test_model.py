@@ -56,6 +56,20 @@ def test_causal_predictions_before_a_step_ignore_inputs_after_it() -> None:
     assert not torch.allclose(out[:, 30:40], out2[:, 30:40])
 
 
+@pytest.mark.parametrize("causal", [True, False])
+def test_predicting_only_the_future_gives_the_same_numbers(causal: bool) -> None:
+    torch.manual_seed(0)
+    model = ForecastTransformer(replace(TINY, causal=causal)).eval()
+    state, action, tokens, observed = _inputs(past=20)
+    full_s, full_a = model(state, action, tokens, observed)
+    part_s, part_a = model(state, action, tokens, observed, predict_from=20)
+    assert part_s.shape == (2, 30, 36) and part_a.shape == (2, 30, 8)
+    torch.testing.assert_close(part_s, full_s[:, 20:], rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(part_a, full_a[:, 20:], rtol=1e-5, atol=1e-5)
+    with pytest.raises(ConfigError, match="predict_from"):
+        model(state, action, tokens, observed, predict_from=50)
+
+
 def test_index_embedding_tells_masked_steps_apart() -> None:
     torch.manual_seed(0)
     state, action, tokens, observed = _inputs()

@@ -75,15 +75,20 @@ class Forecast:
 
 
 class History:
-    """One episode's observed (state, action) pairs and the running cumulative corner distance."""
+    """One episode's observed (state, action) pairs and the running cumulative corner distance.
 
-    def __init__(self) -> None:
-        self._states: list[NDArray[np.float64]] = []
-        self._actions: list[NDArray[np.float64]] = []
-        self._travel: list[float] = []
+    Kept in arrays that double when full, so that ``last`` is a slice, not a stack of per-step arrays (the
+    forecaster reads 250 steps of it every 10 steps).
+    """
+
+    def __init__(self, capacity: int = 512) -> None:
+        self._n = 0
+        self._states = np.zeros((capacity, spec.STATE_DIM))
+        self._actions = np.zeros((capacity, spec.ACTION_DIM))
+        self._travel = np.zeros(capacity)
 
     def __len__(self) -> int:
-        return len(self._states)
+        return self._n
 
     def append(self, state: NDArray[np.floating], action: NDArray[np.floating]) -> None:
         """Record one executed step: the state (36,) observed before the action (8,) that was executed."""
@@ -96,22 +101,27 @@ class History:
             )
         if not (np.all(np.isfinite(s)) and np.all(np.isfinite(a))):
             raise SpecError("History.append got NaN or inf in the state or action")
-        if self._states:
-            prev = self._states[-1][spec.STATE_EE_POSE]
+        n = self._n
+        if n == len(self._states):
+            self._states, self._actions, self._travel = (
+                np.concatenate([x, np.zeros_like(x)]) for x in (self._states, self._actions, self._travel)
+            )
+        travel = 0.0
+        if n > 0:
+            prev = self._states[n - 1, spec.STATE_EE_POSE]
             step = geometry.corner_distance_steps(np.stack([prev, s[spec.STATE_EE_POSE]]), spec.EE_BOX_EXTENTS)
-            self._travel.append(self._travel[-1] + float(step[1]))
-        else:
-            self._travel.append(0.0)
-        self._states.append(s)
-        self._actions.append(a)
+            travel = self._travel[n - 1] + float(step[1])
+        self._states[n], self._actions[n], self._travel[n] = s, a, travel
+        self._n = n + 1
 
     def extend(self, states: NDArray[np.floating], actions: NDArray[np.floating]) -> None:
         for s, a in zip(states, actions, strict=True):
             self.append(s, a)
 
     def last(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """States (n, 36), actions (n, 8) and cumulative corner distance (n,) of the last n steps."""
-        return np.stack(self._states[-n:]), np.stack(self._actions[-n:]), np.asarray(self._travel[-n:])
+        """States (n, 36), actions (n, 8) and cumulative corner distance (n,) of the last n steps (copies)."""
+        lo = max(self._n - n, 0)
+        return self._states[lo : self._n].copy(), self._actions[lo : self._n].copy(), self._travel[lo : self._n].copy()
 
 
 class Forecaster:
@@ -218,15 +228,20 @@ class Forecaster:
         t0 = time.perf_counter()
         t, reference, lengths = self._inputs(history)
         n = lengths[0]
+        # Only the future is needed: the last block computes it alone. A compiled network gets one graph per
+        # distinct value, so there it is used once the history fills the window (every later call).
+        first = min(lengths) if n == self.past_steps or not self._compiled else 0
         ctx = torch.autocast(self.device.type, dtype=torch.bfloat16) if self.bf16 else contextlib.nullcontext()
         with torch.inference_mode(), ctx, self._frozen():
-            pred_s, pred_a = self._net(t["state"], t["action"], t["tokens"], t["observed"])  # (B, L, 36), (B, L, 8)
-        fut = slice(n, n + self.future_steps)
+            pred_s, pred_a = self._net(
+                t["state"], t["action"], t["tokens"], t["observed"], predict_from=first
+            )  # (B, L - first, 36), (B, L - first, 8)
+        fut = slice(n - first, n - first + self.future_steps)
         s = pred_s[0, fut].float().cpu().numpy().astype(np.float64)  # (T_f, 36)
         a = pred_a[0, fut].float().cpu().numpy().astype(np.float64)  # (T_f, 8)
         spread = disagreement = None
         if self.uncertainty:
-            spread, disagreement = self._spread(pred_s, pred_a, lengths)
+            spread, disagreement = self._spread(pred_s, pred_a, [m - first for m in lengths])
         grip = 1.0 / (1.0 + np.exp(-s[:, spec.STATE_GRIPPER][:, 0]))
         cmd = 1.0 / (1.0 + np.exp(-a[:, spec.ACTION_GRIPPER][:, 0]))
         s, a = from_window_frame(s, a, reference)
@@ -264,6 +279,8 @@ class Forecaster:
         self, pred_s: torch.Tensor, pred_a: torch.Tensor, lengths: list[int]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Per-step spread (T_f,) m and gripper-command disagreement (T_f,) of the truncated rows vs row 0.
+
+        ``lengths``: where each row's forecast starts in ``pred_s`` / ``pred_a``.
 
         All rows share the window frame (a rigid transform of the world), so distances are taken there.
         """

@@ -37,13 +37,22 @@ class SelfAttention(nn.Module):
         self.proj = nn.Linear(cfg.n_embd, cfg.n_embd)
         self.resid_drop = nn.Dropout(cfg.dropout)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, query_from: int = 0) -> torch.Tensor:
+        """(B, T, C) -> (B, T - query_from, C): the outputs of steps ``query_from`` .. T - 1 (all keys)."""
         B, T, C = x.shape
         q, k, v = self.qkv(x).split(C, dim=2)  # 3 x (B, T, C)
-        q = q.view(B, T, self.n_head, C // self.n_head).transpose(1, 2)  # (B, nh, T, hs)
+        q = q[:, query_from:]  # (B, Tq, C)
+        Tq = T - query_from
+        q = q.reshape(B, Tq, self.n_head, C // self.n_head).transpose(1, 2)  # (B, nh, Tq, hs)
         k = k.view(B, T, self.n_head, C // self.n_head).transpose(1, 2)  # (B, nh, T, hs)
         v = v.view(B, T, self.n_head, C // self.n_head).transpose(1, 2)  # (B, nh, T, hs)
         p = self.dropout if self.training else 0.0
+        if query_from > 0:  # the queries are the last Tq steps: causal means key j <= query_from + i
+            mask = None
+            if self.causal:
+                mask = torch.ones(Tq, T, dtype=torch.bool, device=x.device).tril(diagonal=query_from)  # (Tq, T)
+            y = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=p)  # (B, nh, Tq, hs)
+            return self.resid_drop(self.proj(y.transpose(1, 2).reshape(B, Tq, C)))  # (B, Tq, C)
         if q.device.type == "cpu" and q.dtype == torch.bfloat16 and torch.is_grad_enabled():
             # On CPU the bf16 flash-attention forward + backward is about 2x slower than the fp32 one (cpu
             # preset: 62.6 vs 32.9 ms per layer and step, benchmarks/bench_train.py), while its forward alone
@@ -78,8 +87,9 @@ class Block(nn.Module):
         self.ln_2 = nn.LayerNorm(cfg.n_embd)
         self.mlp = MLP(cfg)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        x = x + self.attn(self.ln_1(x))
+    def forward(self, x: torch.Tensor, query_from: int = 0) -> torch.Tensor:
+        """(B, T, C) -> (B, T - query_from, C); steps before ``query_from`` serve only as keys and values."""
+        x = x[:, query_from:] + self.attn(self.ln_1(x), query_from)
         return x + self.mlp(self.ln_2(x))
 
 
@@ -130,8 +140,9 @@ class ForecastTransformer(nn.Module):
         tokens: torch.Tensor,
         observed: torch.Tensor,
         actor: torch.Tensor | None = None,
+        predict_from: int = 0,
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Predict every step of the window.
+        """Predict every step of the window (from step ``predict_from`` on).
 
         Args:
             state: (B, T, 36) window-frame states; only steps with ``observed`` are read.
@@ -140,14 +151,19 @@ class ForecastTransformer(nn.Module):
             observed: (B, T) bool, True for the T_p past steps.
             actor: (B, T) int64, who acts at each masked step (0 robot, 1 expert), read only with
                 ``cfg.condition_on_actor`` and only on masked steps; None: the expert everywhere (a forecast).
+            predict_from: return only steps ``predict_from`` .. T - 1 (a forecast needs just the future). The
+                last block then computes those steps' queries and MLP only (the same numbers, less work).
 
         Returns:
-            (B, T, 36) states and (B, T, 8) actions, un-normalised fp32 in the window frame; the gripper
-            entries (``spec.STATE_GRIPPER``, ``spec.ACTION_GRIPPER``) are logits.
+            (B, T', 36) states and (B, T', 8) actions for the T' = T - predict_from last steps, un-normalised
+            fp32 in the window frame; the gripper entries (``spec.STATE_GRIPPER``, ``spec.ACTION_GRIPPER``)
+            are logits.
         """
         n_steps = state.shape[1]  # T
         if n_steps > self.cfg.block_size:
             raise ConfigError(f"window of {n_steps} steps exceeds the model's block_size {self.cfg.block_size}")
+        if not 0 <= predict_from < n_steps:
+            raise ConfigError(f"predict_from must be in [0, {n_steps}), got {predict_from}")
         obs = observed.unsqueeze(-1)  # (B, T, 1)
         s = torch.where(obs, self.normalizer.normalize_state(state), 0.0)  # (B, T, 36) fp32
         a = torch.where(obs, self.normalizer.normalize_action(action), 0.0)  # (B, T, 8) fp32
@@ -163,9 +179,10 @@ class ForecastTransformer(nn.Module):
             who = actor if actor is not None else torch.ones_like(tokens)  # (B, T)
             n_emb = n_emb + torch.where(obs, 0.0, self.actor_emb(who))  # (B, T, C/2), masked steps only
         x = self.drop(self.ln_in(torch.cat([s_emb + n_emb, a_emb + n_emb], dim=-1)))  # (B, T, C)
-        for block in self.blocks:
+        for block in self.blocks[:-1]:
             x = block(x)  # (B, T, C)
-        y = self.ln_f(x)  # (B, T, C)
-        state_out = self.normalizer.unnormalize_state(self.state_head(y))  # (B, T, 36) fp32
-        action_out = self.normalizer.unnormalize_action(self.action_head(y))  # (B, T, 8) fp32
+        x = self.blocks[-1](x, predict_from)  # (B, T', C)
+        y = self.ln_f(x)  # (B, T', C)
+        state_out = self.normalizer.unnormalize_state(self.state_head(y))  # (B, T', 36) fp32
+        action_out = self.normalizer.unnormalize_action(self.action_head(y))  # (B, T', 8) fp32
         return state_out, action_out
