@@ -133,7 +133,7 @@ def test_schedule_that_follows_the_budget_anneals_when_the_time_is_up(tmp_path: 
 
 
 def test_train_command_learning_rate_options() -> None:
-    from assistive_teleop.train.command import FinetuneCommand, TrainCommand, _with_schedule
+    from assistive_teleop.train.command import FinetuneCommand, TrainCommand, _with_schedule, preset_for
     from assistive_teleop.train.presets import CPU, finetune_preset
 
     def train_cmd(**kw: object) -> TrainCommand:
@@ -146,6 +146,14 @@ def test_train_command_learning_rate_options() -> None:
         _with_schedule(CPU, train_cmd(decay_over="budget"))
     with pytest.raises(ConfigError, match="--lr-end"):
         _with_schedule(CPU, train_cmd(lr_end=0.0))
+    # The other flags that shape the preset: windows as the rollout's, the embedding ablations.
+    p = preset_for(train_cmd(window_anchor="forecast", past_range=(20, 20), rollout_past=20, index_embedding=False))
+    assert (p.window_anchor, p.past_range, p.rollout_past) == ("forecast", (20, 20), 20)
+    assert not p.model.use_index_embedding and p.model.use_position_token
+    with pytest.raises(ConfigError, match="--init keeps"):
+        preset_for(train_cmd(init=Path("c"), position_token=False))
+    with pytest.raises(ConfigError, match="rollout T_p"):
+        preset_for(train_cmd(rollout_past=0))
     # Fine-tuning: constant by default; --lr-end makes it decay over the run's steps.
     ft = FinetuneCommand(init=Path("c"), data=(Path("x.hdf5"),), out=Path("o"), lr=1e-4, lr_end=1e-6, steps=300)
     s = _with_schedule(finetune_preset(CPU, ft.lr), ft).schedule

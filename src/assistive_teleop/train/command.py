@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from assistive_teleop.train.loop import TrainResult
     from assistive_teleop.train.presets import TrainPreset
 
-__all__ = ["FinetuneCommand", "TrainCommand", "load_episodes", "run_finetune", "run_train"]
+__all__ = ["FinetuneCommand", "TrainCommand", "load_episodes", "preset_for", "run_finetune", "run_train"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,6 +47,9 @@ class _LossAndWindowOptions:
     (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
     past_range: tuple[int, int] | None = None
     """T_p ~ U(min, max) for training windows (default: the preset's)."""
+    rollout_past: int | None = None
+    """T_p the checkpoint asks for at rollout (default: the preset's); with --window-anchor forecast and
+    --past-range P P, training windows are then exactly the rollout's."""
     lr: float | None = None
     """Learning rate at the start (default: the preset's; finetune: the paper's constant 5e-5, scaled like
     the preset's pretraining rate)."""
@@ -82,6 +85,10 @@ class TrainCommand(_LossAndWindowOptions):
     seed: int = 0
     threads: int | None = None
     """torch CPU threads (default: torch's choice)."""
+    position_token: bool = True
+    """Embed the paper's cumulative-corner-distance token (--no-position-token: the ablation)."""
+    index_embedding: bool = True
+    """Embed each step's index in the window (--no-index-embedding: the ablation; DESIGN.md)."""
 
 
 @dataclass(frozen=True)
@@ -162,18 +169,13 @@ def _with_schedule(preset: TrainPreset, cmd: TrainCommand | FinetuneCommand) -> 
     return dataclasses.replace(preset, schedule=schedule)
 
 
-def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
-    import torch
-
+def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
+    """The training preset that ``cmd`` asks for: the named preset with every flag applied."""
     from assistive_teleop.data.windows import StepWeights
-    from assistive_teleop.train.checkpoint import file_sha256
-    from assistive_teleop.train.loop import train
     from assistive_teleop.train.presets import finetune_preset, get_preset
 
     if cmd.time_budget_min is not None and cmd.time_budget_min <= 0:
         raise ConfigError(f"--time-budget-min must be positive, got {cmd.time_budget_min}")
-    if cmd.threads is not None:
-        torch.set_num_threads(cmd.threads)
     preset = get_preset(cmd.preset)
     if isinstance(cmd, FinetuneCommand):
         preset = finetune_preset(preset, cmd.lr, cmd.warmup_steps)
@@ -189,6 +191,27 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
     preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor)
     if cmd.past_range is not None:
         preset = dataclasses.replace(preset, past_range=(cmd.past_range[0], cmd.past_range[1]))
+    if isinstance(cmd, TrainCommand) and not (cmd.position_token and cmd.index_embedding):
+        if cmd.init is not None:
+            raise ConfigError("--no-position-token / --no-index-embedding shape a new model; --init keeps its own")
+        model = dataclasses.replace(
+            preset.model, use_position_token=cmd.position_token, use_index_embedding=cmd.index_embedding
+        )
+        preset = dataclasses.replace(preset, model=model)
+    if cmd.rollout_past is not None:
+        preset = dataclasses.replace(preset, rollout_past=cmd.rollout_past)  # validated by TrainPreset
+    return preset
+
+
+def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
+    import torch
+
+    from assistive_teleop.train.checkpoint import file_sha256
+    from assistive_teleop.train.loop import train
+
+    preset = preset_for(cmd)
+    if cmd.threads is not None:
+        torch.set_num_threads(cmd.threads)
     train_eps, valid_eps = load_episodes(cmd.data)
     record = {
         "command": _command_line(cmd, "finetune" if isinstance(cmd, FinetuneCommand) else "train"),

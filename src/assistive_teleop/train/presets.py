@@ -85,6 +85,8 @@ class TrainPreset:
         lo, hi = self.past_range
         if not 1 <= lo <= hi < self.model.block_size:
             raise ConfigError(f"preset {self.name!r}: past_range {self.past_range} must lie in [1, block_size)")
+        if self.rollout_past < 1 or self.rollout_future < 1:
+            raise ConfigError(f"preset {self.name!r}: rollout T_p and T_f must be >= 1")
         if self.rollout_past + self.rollout_future > self.model.block_size:
             raise ConfigError(
                 f"preset {self.name!r}: rollout T_p + T_f = {self.rollout_past + self.rollout_future} exceeds "
