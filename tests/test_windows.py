@@ -63,6 +63,30 @@ def test_short_episodes_are_padded_and_padding_never_counts() -> None:
     assert np.all(b.state[:, n:] == 0) and not np.any(b.object_mask[:, n:])
 
 
+def test_padded_start_waits_at_the_first_state_and_shifts_the_clock() -> None:
+    ep = synthetic_episode(3)
+    sampler = WindowSampler([ep], 80, (1, 60), RES, NTOK, pad_start=30)
+    plain = sampler.make(np.array([0]), np.array([0]), np.array([40]))
+    b = sampler.make(np.array([0]), np.array([0]), np.array([40]), pad=np.array([12]))
+    # 12 steps of holding at the first state, then the episode; the same steps seen 12 window steps later.
+    world_s, world_a = from_window_frame(b.state[0], b.action[0], b.reference[0])
+    np.testing.assert_allclose(world_s[:13, :7], np.tile(ep.state_vec[0, :7], (13, 1)), atol=1e-9)
+    np.testing.assert_allclose(world_a[:12, :7], np.tile(ep.state_vec[0, :7], (12, 1)), atol=1e-9)  # hold
+    np.testing.assert_array_equal(b.action[0, :12, 7], np.full(12, ep.action_vec[0, 7], dtype=np.float32))
+    np.testing.assert_array_equal(b.tokens[0, :13], np.zeros(13))  # no travel while waiting
+    np.testing.assert_allclose(
+        world_s[12:], from_window_frame(plain.state[0], plain.action[0], plain.reference[0])[0][:68], atol=1e-6
+    )
+    assert b.start[0] == -12 and np.all(b.valid)
+    # Sampling draws the wait per window, 0 .. pad_start; validation-style samplers never pad.
+    drawn = sampler.sample(256, np.random.default_rng(0))
+    waits = -np.minimum(drawn.start, 0)
+    assert waits.max() <= 30 and len(np.unique(waits)) > 10
+    assert np.all(WindowSampler([ep], 80, (1, 60), RES, NTOK).sample(64, np.random.default_rng(0)).start >= 0)
+    with pytest.raises(ConfigError, match="pad_start"):
+        WindowSampler([ep], 80, (1, 60), RES, NTOK, pad_start=-1)
+
+
 def test_tokens_count_travel_from_the_episode_start() -> None:
     ep = synthetic_episode(2)
     sampler = WindowSampler([ep], 50, (5, 40), RES, NTOK)

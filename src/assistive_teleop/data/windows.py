@@ -124,7 +124,7 @@ class WindowBatch:
     extents: NDArray[np.float32]  # (B, NUM_SLOTS, 3) object box sizes
     reference: NDArray[np.float64]  # (B, 7) world pose of the window frame (EE at T_p - 1)
     past_len: NDArray[np.int64]  # (B,) T_p
-    start: NDArray[np.int64]  # (B,) the episode step of each window's first step
+    start: NDArray[np.int64]  # (B,) the episode step of each window's first step (< 0 in a padded wait)
     weight: NDArray[np.float32]  # (B, T) per-step loss weight (StepWeights), 0 on padding
     gripper_factor: NDArray[np.float32]  # (B, T) extra factor on the gripper losses (StepWeights.collected_gripper)
     actor: NDArray[np.int64]  # (B, T) who acted: 0 the robot, 1 the expert (demonstration or intervention)
@@ -164,6 +164,11 @@ class WindowSampler:
             A window with fewer than P past steps then always starts at the episode's first step, as every
             rollout window does until T_p steps have been executed. With "start", an episode longer than
             T_s gives windows that start mid-episode with a short past, which a rollout never shows the model.
+        pad_start: each sampled window's episode first waits a random 0 .. ``pad_start`` steps at its first
+            state (holding: target = that pose, gripper command as at its first step; no travel). The
+            demonstrations then no longer tell the model *when* things happen: a model that has learned to
+            close the gripper at the step the demonstrations usually did (results/cpu/clock_stack/) cannot
+            read that step off the window index any more. Validation windows are never padded.
     """
 
     def __init__(
@@ -175,10 +180,13 @@ class WindowSampler:
         num_tokens: int,
         weights: StepWeights | None = StepWeights(),
         anchor: Literal["start", "forecast"] = "start",
+        pad_start: int = 0,
     ) -> None:
         if anchor not in ("start", "forecast"):
             raise ConfigError(f"anchor must be 'start' or 'forecast', got {anchor!r}")
-        self.anchor = anchor
+        if pad_start < 0:
+            raise ConfigError(f"pad_start must be >= 0, got {pad_start}")
+        self.anchor, self.pad_start = anchor, pad_start
         lo, hi = past_range
         if window < 2:
             raise ConfigError(f"window (T_s) must be at least 2 steps, got {window}")
@@ -216,27 +224,44 @@ class WindowSampler:
     def sample(self, batch_size: int, rng: np.random.Generator) -> WindowBatch:
         """``batch_size`` random windows; episodes are drawn in proportion to their length."""
         ep = rng.choice(self.num_episodes, size=batch_size, p=self.lengths / self.lengths.sum())
-        L = self.lengths[ep]
+        pad = rng.integers(0, self.pad_start + 1, size=batch_size)  # (B,) steps of waiting before step 0
+        L = self.lengths[ep] + pad
         if self.anchor == "forecast":
             c = rng.integers(1, L)  # (B,) first predicted step: 1 .. L - 1
             past = np.minimum(c, rng.integers(self.past_range[0], self.past_range[1] + 1, size=batch_size))  # (B,)
-            return self.make(ep, c - past, past)
+            return self.make(ep, c - past, past, pad)
         start = rng.integers(0, np.maximum(L - self.window, 0) + 1)  # (B,)
         n_real = np.minimum(self.window, L - start)  # (B,)
         hi = np.minimum(self.past_range[1], n_real - 1)
         lo = np.minimum(self.past_range[0], hi)
         past = rng.integers(lo, hi + 1)  # (B,)
-        return self.make(ep, start, past)
+        return self.make(ep, start, past, pad)
 
-    def make(self, ep: NDArray[np.int64], start: NDArray[np.int64], past: NDArray[np.int64]) -> WindowBatch:
-        """The windows of episodes ``ep`` starting at ``start`` with T_p = ``past`` (all (B,))."""
+    def make(
+        self,
+        ep: NDArray[np.int64],
+        start: NDArray[np.int64],
+        past: NDArray[np.int64],
+        pad: NDArray[np.int64] | None = None,
+    ) -> WindowBatch:
+        """The windows of episodes ``ep`` starting at ``start`` with T_p = ``past`` (all (B,)); ``pad``: steps
+        of waiting put before each episode's first step (``pad_start``), counted in ``start``."""
         T = self.window
-        L = self.lengths[ep]
+        pad = np.zeros_like(ep) if pad is None else pad
         t = np.arange(T)[None, :]  # (1, T)
-        valid = start[:, None] + t < L[:, None]  # (B, T)
-        idx = self.offsets[ep][:, None] + np.minimum(start[:, None] + t, L[:, None] - 1)  # (B, T) clamped gather
-        ref = self._state[self.offsets[ep] + start + past - 1, spec.STATE_EE_POSE]  # (B, 7)
-        state, action = to_window_frame(self._state[idx], self._action[idx], ref)  # (B, T, 36), (B, T, 8)
+        step = start[:, None] + t - pad[:, None]  # (B, T) episode step; negative while waiting
+        valid = step < self.lengths[ep][:, None]  # (B, T)
+        idx = self.offsets[ep][:, None] + np.clip(step, 0, self.lengths[ep][:, None] - 1)  # (B, T) clamped gather
+        ref_step = np.maximum(start + past - 1 - pad, 0)  # (B,)
+        ref = self._state[self.offsets[ep] + ref_step, spec.STATE_EE_POSE]  # (B, 7)
+        states, actions = self._state[idx], self._action[idx]  # (B, T, 36), (B, T, 8)
+        waiting = step < 0  # (B, T)
+        if waiting.any():  # hold: the target is the first pose (the gripper command stays the first step's)
+            actions = actions.copy()
+            actions[..., spec.ACTION_POSE] = np.where(
+                waiting[..., None], states[..., spec.STATE_EE_POSE], actions[..., spec.ACTION_POSE]
+            )
+        state, action = to_window_frame(states, actions, ref)  # (B, T, 36), (B, T, 8)
         state[~valid] = 0.0
         action[~valid] = 0.0
         tokens = geometry.position_tokens(self._travel[idx], self.token_resolution, self.num_tokens)  # (B, T)
@@ -250,7 +275,7 @@ class WindowSampler:
             extents=self._extents[ep],
             reference=ref,
             past_len=past.astype(np.int64),
-            start=start.astype(np.int64),
+            start=(start - pad).astype(np.int64),
             weight=np.where(valid, self._weight[idx], 0.0).astype(np.float32),
             gripper_factor=self._gripper_factor[idx],
             actor=np.where(valid, self._actor[idx], 1),

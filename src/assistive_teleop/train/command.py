@@ -47,6 +47,9 @@ class _LossAndWindowOptions:
     (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
     past_range: tuple[int, int] | None = None
     """T_p ~ U(min, max) for training windows (default: the preset's)."""
+    pad_start: int = 0
+    """Let each training window's episode first wait a random 0 .. N steps at its first state, so that the
+    demonstrations do not teach *when* to act (results/cpu/clock_stack/; 0: off)."""
     rollout_past: int | None = None
     """T_p the checkpoint asks for at rollout (default: the preset's); with --window-anchor forecast and
     --past-range P P, training windows are then exactly the rollout's."""
@@ -188,7 +191,7 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
         robot=cmd.robot_weight,
         collected_gripper=cmd.collected_gripper_weight,
     )
-    preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor)
+    preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor, pad_start=cmd.pad_start)
     if cmd.past_range is not None:
         preset = dataclasses.replace(preset, past_range=(cmd.past_range[0], cmd.past_range[1]))
     if isinstance(cmd, TrainCommand) and not (cmd.position_token and cmd.index_embedding):

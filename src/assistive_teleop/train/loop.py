@@ -250,7 +250,7 @@ def train(
     model.to(device).train()
     sampler = WindowSampler(
         train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
-        preset.step_weights, preset.window_anchor,
+        preset.step_weights, preset.window_anchor, preset.pad_start,
     )  # fmt: skip
     valid_batches = _fixed_windows(valid_eps, preset, preset.eval_windows, seed=12345)
     opt = torch.optim.AdamW(

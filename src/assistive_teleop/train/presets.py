@@ -77,6 +77,8 @@ class TrainPreset:
     step_weights: StepWeights = field(default_factory=StepWeights)
     # Where training windows start (data.windows.WindowSampler): "start" uniformly, or "forecast" as a rollout.
     window_anchor: Literal["start", "forecast"] = "start"
+    # Steps of waiting drawn in 0 .. pad_start before each training window's episode (WindowSampler).
+    pad_start: int = 0
 
     def __post_init__(self) -> None:
         metrics = ("ee_ade", "loss", "ee", "target", "objects", "gripper", "cmd")
