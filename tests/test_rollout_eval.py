@@ -57,6 +57,48 @@ def test_rollout_forecasts_once_per_t_execute_and_feeds_back_real_states(task, t
     np.testing.assert_allclose(actions[1:6, :3], first.forecast(h).actions[:5, :3], atol=2e-3)
 
 
+class SteeredForecaster(Forecaster):
+    """The real forecaster with its forecast edited: close at once, every entity expected where the scene has
+    it when the forecast is made, entity 0 shifted by ``offset`` (m, in the hand's frame)."""
+
+    def __init__(self, inner: Forecaster, task, offset: float) -> None:  # type: ignore[no-untyped-def]
+        self.__dict__.update(inner.__dict__)
+        self.task, self.offset = task, offset
+
+    def forecast(self, history):  # type: ignore[override]
+        f = super().forecast(history)
+        states, actions = f.states.copy(), f.actions.copy()
+        actions[:, spec.ACTION_GRIPPER] = 1.0
+        states[:, spec.STATE_OBJECTS] = self.task.observe()[spec.STATE_OBJECTS]
+        states[:, spec.STATE_OBJECTS.start] += self.offset
+        return replace(f, states=states, actions=actions)
+
+
+def test_gripper_check_holds_a_change_the_scene_does_not_bear_out(task, tiny_checkpoint):
+    def first_two_steps(offset: float, check: float | None) -> tuple[np.ndarray, ForecastController]:
+        ctl = ForecastController(SteeredForecaster(Forecaster.load(tiny_checkpoint), task, offset), gripper_check=check)
+        state = task.reset(3)
+        ctl.reset()
+        hold = ctl.act(task)  # step 0: empty history, hold with the gripper open
+        assert hold[7] == 0.0
+        ctl.record(state, hold)
+        state = task.step(hold)
+        action = ctl.act(task)  # step 1: the forecast closes
+        ctl.record(state, action)
+        task.step(action)
+        ctl.act(task)
+        return action, ctl
+
+    action, ctl = first_two_steps(0.0, 0.01)  # the block is where the forecast expects it: close
+    assert action[7] == 1.0 and ctl.gripper_holds == 0 and ctl.forward_passes == 1
+    action, ctl = first_two_steps(0.05, 0.01)  # 5 cm from it: keep the gripper open, forecast afresh next step
+    assert action[7] == 0.0 and ctl.forward_passes == 2 and ctl.gripper_holds == 2  # (and that one is held too)
+    action, ctl = first_two_steps(0.05, None)  # off, the paper's loop: the forecast's command goes through
+    assert action[7] == 1.0 and ctl.gripper_holds == 0
+    with pytest.raises(ConfigError, match="gripper_check"):
+        ForecastController(Forecaster.load(tiny_checkpoint), gripper_check=0.0)
+
+
 def test_operator_takes_over_on_a_grasp_away_from_the_object_and_not_on_one_at_it(task):
     task.reset(3)
     op = SimulatedOperator(task, make_expert("stack", 3), OperatorConfig())

@@ -38,6 +38,7 @@ class Job:
     seed: int
     checkpoint: str | None  # None for manual
     ask_threshold: float | None = None  # m, mode assistive_ask only
+    gripper_check: float | None = None  # m, ForecastController's gripper check (None: the paper's loop)
 
 
 @dataclass(frozen=True)
@@ -124,7 +125,8 @@ def run_job(job: Job, t_execute: int = 10) -> EpisodeResult:
     asking = job.mode == "assistive_ask"
     if asking and job.ask_threshold is None:
         raise ConfigError("mode assistive_ask needs Job.ask_threshold (metres of forecast spread)")
-    controller = ForecastController(_forecaster(job.checkpoint, uncertainty=asking), t_execute=t_execute)
+    forecaster = _forecaster(job.checkpoint, uncertainty=asking)
+    controller = ForecastController(forecaster, t_execute=t_execute, gripper_check=job.gripper_check)
     if job.mode in ("auto_scratch", "auto_pretrained"):
         r = run_autonomous(task, controller, job.seed)
         return EpisodeResult(job.task, job.mode, job.seed, r.success, r.steps, 0.0, 0, r.forward_passes)

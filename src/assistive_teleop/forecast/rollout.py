@@ -25,22 +25,35 @@ FloatArray = NDArray[np.float64]
 
 
 class ForecastController:
-    """Robot mode: one forward pass every ``t_execute`` steps, the forecast's first actions executed in turn."""
+    """Robot mode: one forward pass every ``t_execute`` steps, the forecast's first actions executed in turn.
 
-    def __init__(self, forecaster: Forecaster, t_execute: int = 10) -> None:
+    ``gripper_check`` (metres; None: off, the paper's loop): beyond the paper, a forecast's gripper change
+    (close or open) is executed only if the scene looks the way that forecast expected at this step, i.e.
+    every present entity is within ``gripper_check`` of where the forecast put it relative to the hand.
+    Otherwise the gripper keeps its command and the next step forecasts afresh from the real state. The
+    reason (results/cpu/clock_stack/): the models close at about the step the demonstrations did, believing
+    the block is 3 mm away when the hand is still 28 mm short of it.
+    """
+
+    def __init__(self, forecaster: Forecaster, t_execute: int = 10, gripper_check: float | None = None) -> None:
         if not 1 <= t_execute <= forecaster.future_steps:
             raise ConfigError(f"t_execute must be in 1..T_f={forecaster.future_steps}, got {t_execute}")
+        if gripper_check is not None and not gripper_check > 0:
+            raise ConfigError(f"gripper_check must be a positive distance in metres or None, got {gripper_check}")
         self.forecaster = forecaster
         self.t_execute = t_execute
+        self.gripper_check = gripper_check
         self.history: History = forecaster.new_history()
         self.last_forecast: Forecast | None = None
         self.forward_passes = 0
+        self.gripper_holds = 0  # gripper changes held back by the check, this episode
 
     def reset(self) -> None:
         """Start a new episode: empty history, no forecast."""
         self.history = self.forecaster.new_history()
         self.last_forecast = None
         self.forward_passes = 0
+        self.gripper_holds = 0
 
     def replan(self) -> None:
         """Forecast afresh at the next ``act`` (after a hand-back, or when the scene changed)."""
@@ -63,7 +76,30 @@ class ForecastController:
         if len(self.history) == 0:
             return task.hold_action()
         f = self.forecast()
-        return f.actions[len(self.history) - f.start_step].copy()
+        k = len(self.history) - f.start_step
+        action = f.actions[k].copy()
+        g = spec.ACTION_GRIPPER.start
+        previous = self.history.last(1)[1][0, g]
+        tol = self.gripper_check
+        if (
+            tol is not None
+            and action[g] != previous
+            and self._surprise(f.states[k], task.observe(), task.object_mask) > tol
+        ):
+            action[g] = previous
+            self.gripper_holds += 1
+            self.replan()
+        return action
+
+    @staticmethod
+    def _surprise(expected: FloatArray, observed: FloatArray, present: NDArray[np.bool_]) -> float:
+        """How far (m) the present entities are from where the forecast put them relative to the hand."""
+        if not present.any():
+            return 0.0
+        slots = (spec.NUM_SLOTS, spec.POSE_DIM)
+        e = expected[spec.STATE_OBJECTS].reshape(slots)[present, :3]
+        o = observed[spec.STATE_OBJECTS].reshape(slots)[present, :3]
+        return float(np.max(np.linalg.norm(e - o, axis=-1)))
 
     def record(self, state: FloatArray, action: FloatArray) -> None:
         """Append an executed step (the state observed before ``action``), whoever chose the action."""
