@@ -70,6 +70,26 @@ def test_predicting_only_the_future_gives_the_same_numbers(causal: bool) -> None
         model(state, action, tokens, observed, predict_from=50)
 
 
+def test_residual_objects_start_from_the_last_observed_step_and_do_not_leak() -> None:
+    from assistive_teleop import spec
+
+    torch.manual_seed(0)
+    model = ForecastTransformer(replace(TINY, residual_objects=True)).eval()
+    state, action, tokens, observed = _inputs(past=20)
+    out = model(state, action, tokens, observed)[0]
+    objects = spec.STATE_OBJECTS
+    # At initialisation the outputs are small: each future step's objects sit near the last observed value.
+    near = (out[:, 20:, objects] - state[:, 19:20, objects]).abs().mean()
+    assert near < 0.2 * (out[:, 20:, objects] - state[:, 20:, objects]).abs().mean()
+    s2 = state.clone()
+    s2[:, 20:] += 5.0  # the future's inputs: still no way in
+    assert torch.equal(out, model(s2, action, tokens, observed)[0])
+    s3 = state.clone()
+    s3[:, 19, objects] += 1.0  # the last observed step: the objects' forecast follows it (as an input too, a little)
+    moved = model(s3, action, tokens, observed)[0][:, 20:, objects]
+    torch.testing.assert_close(moved, out[:, 20:, objects] + 1.0, atol=1e-3, rtol=0)
+
+
 def test_index_embedding_tells_masked_steps_apart() -> None:
     torch.manual_seed(0)
     state, action, tokens, observed = _inputs()

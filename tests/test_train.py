@@ -150,6 +150,7 @@ def test_train_command_learning_rate_options() -> None:
     p = preset_for(train_cmd(window_anchor="forecast", past_range=(20, 20), rollout_past=20, index_embedding=False))
     assert (p.window_anchor, p.past_range, p.rollout_past) == ("forecast", (20, 20), 20)
     assert not p.model.use_index_embedding and p.model.use_position_token
+    assert preset_for(train_cmd(residual_objects=True)).model.residual_objects
     with pytest.raises(ConfigError, match="--init keeps"):
         preset_for(train_cmd(init=Path("c"), position_token=False))
     with pytest.raises(ConfigError, match="rollout T_p"):

@@ -11,7 +11,7 @@ from assistive_teleop.errors import CheckpointError, ConfigError
 __all__ = ["ModelConfig"]
 
 # Fields added after checkpoints were shipped, with the value that reproduces the older models exactly.
-_ADDED_LATER: dict[str, Any] = {"condition_on_actor": False}
+_ADDED_LATER: dict[str, Any] = {"condition_on_actor": False, "residual_objects": False}
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,10 @@ class ModelConfig:
     # zero at initialisation), so that assisted episodes can teach what the expert does without blurring it
     # with the robot's own steps; a forecast always asks for the expert. results/cpu/continual/README.md.
     condition_on_actor: bool = False
+    # Beyond the paper: the object slots are predicted as a change from the last observed step (its value
+    # plus std * output) rather than from the dataset mean. A forecast's first step should be close to the
+    # step just seen; results/cpu/clock_stack/ measured the plain model 18-47 mm off there.
+    residual_objects: bool = False
     state_dim: int = spec.STATE_DIM
     action_dim: int = spec.ACTION_DIM
 

@@ -92,6 +92,8 @@ class TrainCommand(_LossAndWindowOptions):
     """Embed the paper's cumulative-corner-distance token (--no-position-token: the ablation)."""
     index_embedding: bool = True
     """Embed each step's index in the window (--no-index-embedding: the ablation; DESIGN.md)."""
+    residual_objects: bool = False
+    """Predict the object slots as a change from the last observed step (beyond the paper; ModelConfig)."""
 
 
 @dataclass(frozen=True)
@@ -194,11 +196,20 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
     preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor, pad_start=cmd.pad_start)
     if cmd.past_range is not None:
         preset = dataclasses.replace(preset, past_range=(cmd.past_range[0], cmd.past_range[1]))
-    if isinstance(cmd, TrainCommand) and not (cmd.position_token and cmd.index_embedding):
+    shaped = isinstance(cmd, TrainCommand) and not (
+        cmd.position_token and cmd.index_embedding and not cmd.residual_objects
+    )
+    if isinstance(cmd, TrainCommand) and shaped:
         if cmd.init is not None:
-            raise ConfigError("--no-position-token / --no-index-embedding shape a new model; --init keeps its own")
+            raise ConfigError(
+                "--no-position-token / --no-index-embedding / --residual-objects shape a new model; "
+                "--init keeps its own"
+            )
         model = dataclasses.replace(
-            preset.model, use_position_token=cmd.position_token, use_index_embedding=cmd.index_embedding
+            preset.model,
+            use_position_token=cmd.position_token,
+            use_index_embedding=cmd.index_embedding,
+            residual_objects=cmd.residual_objects,
         )
         preset = dataclasses.replace(preset, model=model)
     if cmd.rollout_past is not None:
