@@ -64,8 +64,10 @@ def long_history(steps: int, seed: int = 0) -> tuple[History, np.ndarray, np.nda
 def paced(fn, iters: int, period: float = 0.05) -> dict[str, float]:  # type: ignore[no-untyped-def]
     """p50/p99 latency of ``fn`` called at ``period`` (the control rate) and its p50 called back to back.
 
-    The two differ on this machine by 5-8 ms: between paced calls the second core's thread sleeps and the
-    caches cool; the paced number is the one a control loop sees.
+    The two differ on this machine by 5-8 ms; the paced number is the one a control loop sees. Also
+    measured: the same pacing with the calling thread spinning instead of sleeping between calls
+    (``spin_p50_ms``): session 6 measured 15.0 against 18.7 ms for the fast path, so most of the gap is the
+    process going idle between calls (the vCPU wakes up cold), not the forecast.
     """
     for _ in range(5):
         fn()
@@ -82,8 +84,18 @@ def paced(fn, iters: int, period: float = 0.05) -> dict[str, float]:  # type: ig
         lat.append(time.perf_counter() - t)
         tick += period
         time.sleep(max(0.0, tick - time.perf_counter()))
+    spin = []
+    tick = time.perf_counter()
+    for _ in range(max(10, iters // 2)):
+        t = time.perf_counter()
+        fn()
+        spin.append(time.perf_counter() - t)
+        tick += period
+        while time.perf_counter() < tick:
+            pass
     ms = np.array(lat) * 1000
     return {
+        "spin_p50_ms": float(np.percentile(np.array(spin) * 1000, 50)),
         "p50_ms": float(np.percentile(ms, 50)),
         "p99_ms": float(np.percentile(ms, 99)),
         "mean_ms": float(ms.mean()),
@@ -169,7 +181,7 @@ def main() -> None:
     base = results["nn.TransformerEncoder_fp32"]["p50_ms"]
     for name, r in results.items():
         line = f"{name:28s} p50 {r['p50_ms']:7.2f} ms  p99 {r['p99_ms']:7.2f} ms  x{base / r['p50_ms']:5.2f} vs encoder"
-        line += f"  (back to back {r['back_to_back_p50_ms']:6.2f} ms)"
+        line += f"  (back to back {r['back_to_back_p50_ms']:6.2f} ms, spinning {r['spin_p50_ms']:6.2f} ms)"
         line += f"  {100 * r['fraction_of_peak']:5.1f}% of peak"
         if name in err:
             rel = (err[name] - err["fp32_eager"]) / err["fp32_eager"]

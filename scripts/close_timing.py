@@ -66,29 +66,42 @@ def main() -> None:
     controller = ForecastController(Forecaster.load(args.checkpoint), t_execute=args.t_execute)
     task = make_task(args.task, seed=args.seeds[0])
     model: list[tuple[int, float]] = []
+    predicted: list[float] = []
     outcome: list[bool] = []
     for seed in range(args.seeds[0], args.seeds[1] + 1):
         states: list[np.ndarray] = []
         actions: list[np.ndarray] = []
+        believed: list[float] = []  # per step: the distance to entity 0 that the executed forecast predicted
 
-        def record(s: np.ndarray, a: np.ndarray, mode: int, states=states, actions=actions) -> None:  # type: ignore[no-untyped-def]
+        def record(s: np.ndarray, a: np.ndarray, mode: int, states=states, actions=actions, believed=believed) -> None:  # type: ignore[no-untyped-def]
             states.append(s.copy())
             actions.append(a.copy())
+            f = controller.last_forecast
+            k = len(controller.history) - f.start_step if f is not None else -1
+            rel = f.states[k, spec.STATE_OBJECTS][:3] if f is not None and 0 <= k < len(f) else np.full(3, np.nan)
+            believed.append(float(np.linalg.norm(rel)))
 
         result = run_autonomous(task, controller, seed, on_step=record)
         found = first_close(np.array(states), np.array(actions))
         print(f"seed {seed}: success {result.success}, first close {found}", flush=True)
         if found is not None:
             model.append(found)
+            predicted.append(believed[found[0]])
             outcome.append(result.success)
     report = {"demos": summary([d for d in demos if d is not None]), "model": summary(model)}
     misses = [m for m, ok in zip(model, outcome, strict=True) if not ok]
     if misses:
         report["model_failures"] = summary(misses)
+    # Where the model thought the object would be when it closed: near 0 means it misjudged its own motion.
+    report["model"]["predicted_mm_p50"] = float(np.median(predicted) * 1000)
+    miss_pred = [p for p, ok in zip(predicted, outcome, strict=True) if not ok]
+    if misses:
+        report["model_failures"]["predicted_mm_p50"] = float(np.median(miss_pred) * 1000)
     for who, s in report.items():
         print(
             f"{who:15s} n {s['n']:3.0f}  close step {s['step_min']:.0f}-{s['step_max']:.0f} (std {s['step_std']:.1f})"
             f"  object {s['dist_mm_p50']:.0f} mm (max {s['dist_mm_max']:.0f}) away"
+            + (f", forecast said {s['predicted_mm_p50']:.0f} mm" if "predicted_mm_p50" in s else "")
         )
     if args.json is not None:
         args.json.write_text(json.dumps({"command": vars(args), **report}, default=str, indent=2))
