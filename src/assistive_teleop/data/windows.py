@@ -248,10 +248,11 @@ class WindowSampler:
         of waiting put before each episode's first step (``pad_start``), counted in ``start``."""
         T = self.window
         pad = np.zeros_like(ep) if pad is None else pad
+        L = self.lengths[ep][:, None]  # (B, 1)
         t = np.arange(T)[None, :]  # (1, T)
         step = start[:, None] + t - pad[:, None]  # (B, T) episode step; negative while waiting
-        valid = step < self.lengths[ep][:, None]  # (B, T)
-        idx = self.offsets[ep][:, None] + np.clip(step, 0, self.lengths[ep][:, None] - 1)  # (B, T) clamped gather
+        valid = step < L  # (B, T)
+        idx = self.offsets[ep][:, None] + np.clip(step, 0, L - 1)  # (B, T) clamped gather
         ref_step = np.maximum(start + past - 1 - pad, 0)  # (B,)
         ref = self._state[self.offsets[ep] + ref_step, spec.STATE_EE_POSE]  # (B, 7)
         states, actions = self._state[idx], self._action[idx]  # (B, T, 36), (B, T, 8)

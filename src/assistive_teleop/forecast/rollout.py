@@ -78,14 +78,11 @@ class ForecastController:
         f = self.forecast()
         k = len(self.history) - f.start_step
         action = f.actions[k].copy()
+        if self.gripper_check is None:
+            return action
         g = spec.ACTION_GRIPPER.start
         previous = self.history.last(1)[1][0, g]
-        tol = self.gripper_check
-        if (
-            tol is not None
-            and action[g] != previous
-            and self._surprise(f.states[k], task.observe(), task.object_mask) > tol
-        ):
+        if action[g] != previous and self._surprise(f.states[k], task.observe(), task.object_mask) > self.gripper_check:
             action[g] = previous
             self.gripper_holds += 1
             self.replan()

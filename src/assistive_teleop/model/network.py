@@ -185,17 +185,11 @@ class ForecastTransformer(nn.Module):
         x = self.blocks[-1](x, predict_from)  # (B, T', C)
         y = self.ln_f(x)  # (B, T', C)
         state_out = self.normalizer.unnormalize_state(self.state_head(y))  # (B, T', 36) fp32
-        if self.cfg.residual_objects:  # objects: the last observed value + std * output
+        if self.cfg.residual_objects:  # objects: the last observed value + std * output (not mean + std * output)
             last = (observed.sum(1) - 1).clamp(min=0)  # (B,)
-            seen = state[torch.arange(state.shape[0], device=state.device), last, spec.STATE_OBJECTS].float()
-            obj = state_out[..., spec.STATE_OBJECTS] - self.normalizer.state_mean[spec.STATE_OBJECTS]  # (B, T', 28)
-            state_out = torch.cat(
-                [
-                    state_out[..., : spec.STATE_OBJECTS.start],
-                    seen[:, None] + obj,
-                    state_out[..., spec.STATE_OBJECTS.stop :],
-                ],
-                dim=-1,
-            )  # (B, T', 36)
+            seen = state[torch.arange(state.shape[0], device=state.device), last].float()  # (B, 36)
+            shift = torch.zeros_like(seen)  # (B, 36)
+            shift[:, spec.STATE_OBJECTS] = seen[:, spec.STATE_OBJECTS] - self.normalizer.state_mean[spec.STATE_OBJECTS]
+            state_out = state_out + shift[:, None]  # (B, T', 36)
         action_out = self.normalizer.unnormalize_action(self.action_head(y))  # (B, T', 8) fp32
         return state_out, action_out

@@ -25,8 +25,9 @@ __all__ = ["FinetuneCommand", "TrainCommand", "load_episodes", "preset_for", "ru
 
 
 @dataclass(frozen=True, kw_only=True)
-class _LossAndWindowOptions:
-    """What ``train`` and ``finetune`` share: the loss terms, the step weights, the training windows."""
+class _SharedOptions:
+    """What ``train`` and ``finetune`` share: the loss terms, the step weights, the training windows, the
+    rollout past and the learning-rate schedule."""
 
     object_loss: bool = True
     """Train on the object-pose corner loss too (--no-object-loss: the paper's ablation)."""
@@ -64,7 +65,7 @@ class _LossAndWindowOptions:
 
 
 @dataclass(frozen=True)
-class TrainCommand(_LossAndWindowOptions):
+class TrainCommand(_SharedOptions):
     """Train the forecaster on episode stores; writes OUT/best (use this), OUT/last (resumable), OUT/tb.
 
     Re-running the same command after an interruption resumes from OUT/last.
@@ -97,7 +98,7 @@ class TrainCommand(_LossAndWindowOptions):
 
 
 @dataclass(frozen=True)
-class FinetuneCommand(_LossAndWindowOptions):
+class FinetuneCommand(_SharedOptions):
     """Fine-tune a pretrained forecaster (the paper's constant 5e-5 schedule, scaled per preset)."""
 
     init: Annotated[Path, tyro.conf.arg(aliases=("--checkpoint",))]
@@ -141,7 +142,7 @@ def _seeds_by_task(episodes: list[Episode]) -> dict[str, list[int]]:
 def _command_line(cmd: TrainCommand | FinetuneCommand, name: str) -> str:
     """The canonical command that reproduces this run (argv may be a test runner's or torchrun's)."""
     parts = ["assistive-teleop", name]
-    shared = {f.name for f in fields(_LossAndWindowOptions)}
+    shared = {f.name for f in fields(_SharedOptions)}
     for f in sorted(fields(cmd), key=lambda f: f.name in shared):  # the command's own flags first
         v = getattr(cmd, f.name)
         if v is None:
@@ -196,22 +197,19 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
     preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor, pad_start=cmd.pad_start)
     if cmd.past_range is not None:
         preset = dataclasses.replace(preset, past_range=(cmd.past_range[0], cmd.past_range[1]))
-    shaped = isinstance(cmd, TrainCommand) and not (
-        cmd.position_token and cmd.index_embedding and not cmd.residual_objects
-    )
-    if isinstance(cmd, TrainCommand) and shaped:
-        if cmd.init is not None:
-            raise ConfigError(
-                "--no-position-token / --no-index-embedding / --residual-objects shape a new model; "
-                "--init keeps its own"
-            )
-        model = dataclasses.replace(
-            preset.model,
-            use_position_token=cmd.position_token,
-            use_index_embedding=cmd.index_embedding,
-            residual_objects=cmd.residual_objects,
-        )
-        preset = dataclasses.replace(preset, model=model)
+    if isinstance(cmd, TrainCommand):
+        shape = {
+            "use_position_token": cmd.position_token,
+            "use_index_embedding": cmd.index_embedding,
+            "residual_objects": cmd.residual_objects,
+        }
+        if any(getattr(preset.model, k) != v for k, v in shape.items()):
+            if cmd.init is not None:
+                raise ConfigError(
+                    "--no-position-token / --no-index-embedding / --residual-objects shape a new model; "
+                    "--init keeps its own"
+                )
+            preset = dataclasses.replace(preset, model=dataclasses.replace(preset.model, **shape))
     if cmd.rollout_past is not None:
         preset = dataclasses.replace(preset, rollout_past=cmd.rollout_past)  # validated by TrainPreset
     return preset
