@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation, Slerp
@@ -71,6 +71,8 @@ def test_canonical_has_nonnegative_w_and_same_rotation(q: np.ndarray) -> None:
 
 @given(quats(), quats(), st.floats(0.0, 1.0))
 def test_slerp_matches_scipy(a: np.ndarray, b: np.ndarray, t: float) -> None:
+    # Rotations half a turn apart have two equally short paths between them; either answer is right there.
+    assume(abs(np.dot(a / np.linalg.norm(a), b / np.linalg.norm(b))) > 1e-6)
     want = Slerp([0.0, 1.0], Rotation.from_quat([a, b]))([t]).as_quat()[0]
     assert same_rotation(geo.quat_slerp(a, b, t), want, atol=1e-7)
 
