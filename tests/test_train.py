@@ -98,6 +98,7 @@ def test_resume_after_interruption_matches_an_uninterrupted_run(tmp_path: Path) 
     assert all(torch.equal(a[k], b[k]) for k in a)
     rec = json.loads((tmp_path / "split" / "best" / "config.json").read_text())["training"]
     assert rec["seed"] == 0 and "final_losses" in rec and rec["steps"] >= 5
+    assert rec["loss"] == {"gripper_weight": preset.loss.gripper_weight, "object_loss": True}
 
 
 def test_time_budget_stops_training(tmp_path: Path) -> None:
@@ -133,6 +134,7 @@ def test_schedule_that_follows_the_budget_anneals_when_the_time_is_up(tmp_path: 
 
 
 def test_train_command_learning_rate_options() -> None:
+    from assistive_teleop.model.loss import LossConfig
     from assistive_teleop.train.command import FinetuneCommand, TrainCommand, _with_schedule, preset_for
     from assistive_teleop.train.presets import CPU, finetune_preset
 
@@ -151,6 +153,10 @@ def test_train_command_learning_rate_options() -> None:
     assert (p.window_anchor, p.past_range, p.rollout_past) == ("forecast", (20, 20), 20)
     assert not p.model.use_index_embedding and p.model.use_position_token
     assert preset_for(train_cmd(residual_objects=True)).model.residual_objects
+    assert preset_for(train_cmd()).loss.gripper_weight == CPU.loss.gripper_weight
+    assert preset_for(train_cmd(gripper_weight=0.05, object_loss=False)).loss == LossConfig(0.05, object_loss=False)
+    with pytest.raises(ConfigError, match="gripper_weight"):
+        preset_for(train_cmd(gripper_weight=-1.0))
     with pytest.raises(ConfigError, match="--init keeps"):
         preset_for(train_cmd(init=Path("c"), position_token=False))
     with pytest.raises(ConfigError, match="rollout T_p"):

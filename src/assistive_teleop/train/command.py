@@ -31,6 +31,9 @@ class _SharedOptions:
 
     object_loss: bool = True
     """Train on the object-pose corner loss too (--no-object-loss: the paper's ablation)."""
+    gripper_weight: float | None = None
+    """λ on the two gripper BCE terms (default: the preset's). The pose terms are corner distances in metres
+    (~0.03 once trained) while the BCE terms stay near 0.5, so λ sets how much of the loss is gripper timing."""
     human_weight: float = 2.0
     """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
     pre_intervention_s: float = 10.0
@@ -188,6 +191,8 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
     preset = _with_schedule(preset, cmd)
     if not cmd.object_loss:
         preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, object_loss=False))
+    if cmd.gripper_weight is not None:  # LossConfig checks the sign
+        preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, gripper_weight=cmd.gripper_weight))
     weights = StepWeights(
         human=cmd.human_weight,
         pre_intervention_s=cmd.pre_intervention_s,

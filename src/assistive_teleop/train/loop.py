@@ -282,6 +282,7 @@ def train(
             **(record or {}),
             "preset": preset.name,
             "schedule": asdict(preset.schedule),
+            "loss": asdict(preset.loss),
             "last_lr": lr,
             "seed": seed,
             "steps": step,
