@@ -26,10 +26,12 @@ def _inputs(B: int = 2, T: int = 50, past: int = 20, seed: int = 0) -> tuple[tor
     return state, action, tokens, observed
 
 
-@pytest.mark.parametrize("causal", [True, False])
-def test_masked_future_inputs_cannot_leak(causal: bool) -> None:
+@pytest.mark.parametrize(("causal", "offset"), [(True, False), (False, False), (True, True)])
+def test_masked_future_inputs_cannot_leak(causal: bool, offset: bool) -> None:
     torch.manual_seed(0)
-    model = ForecastTransformer(replace(TINY, causal=causal)).eval()
+    model = ForecastTransformer(replace(TINY, causal=causal, use_offset_embedding=offset)).eval()
+    if model.offset_emb is not None:  # zero at initialisation: give it weights, as after training
+        torch.nn.init.normal_(model.offset_emb.weight)
     state, action, tokens, observed = _inputs()
     out = model(state, action, tokens, observed)
     future = ~observed
@@ -156,12 +158,31 @@ def test_tiny_model_overfits_a_handful_of_windows() -> None:
     assert last < 0.1 * first, (first, last)
 
 
-def test_actor_embedding_reads_masked_steps_only_and_starts_as_a_no_op() -> None:
-    from assistive_teleop.train.loop import with_actor_embedding
+def test_offset_embedding_starts_as_a_no_op_and_tells_each_step_how_far_ahead_it_is() -> None:
+    from assistive_teleop.train.loop import with_embeddings
 
     torch.manual_seed(0)
     plain = ForecastTransformer(TINY).eval()
-    grown = with_actor_embedding(plain).eval()
+    grown = with_embeddings(plain, "use_offset_embedding").eval()
+    assert grown.cfg.use_offset_embedding and not plain.cfg.use_offset_embedding and grown.offset_emb is not None
+    state, action, tokens, observed = _inputs(past=20)
+    assert torch.equal(plain(state, action, tokens, observed)[0], grown(state, action, tokens, observed)[0])
+    # After training: a step's embedding depends on t - T_p, the same wherever the window puts the forecast point.
+    with torch.no_grad():
+        grown.offset_emb.weight.copy_(torch.arange(2 * TINY.block_size, dtype=torch.float32)[:, None].expand(-1, 16))
+    seen: list[torch.Tensor] = []
+    grown.offset_emb.register_forward_hook(lambda m, i, o: seen.append(o[..., 0] - TINY.block_size) and None)
+    grown(state, action, tokens, observed)
+    assert torch.equal(seen[0][0], torch.arange(50.0) - 20)  # -20 .. -1 observed, 0 = the first forecast step
+    assert with_embeddings(grown, "use_offset_embedding") is grown  # nothing to add
+
+
+def test_actor_embedding_reads_masked_steps_only_and_starts_as_a_no_op() -> None:
+    from assistive_teleop.train.loop import with_embeddings
+
+    torch.manual_seed(0)
+    plain = ForecastTransformer(TINY).eval()
+    grown = with_embeddings(plain, "condition_on_actor").eval()
     assert grown.cfg.condition_on_actor and not plain.cfg.condition_on_actor
     state, action, tokens, observed = _inputs()
     robot = torch.zeros_like(tokens)

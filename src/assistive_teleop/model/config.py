@@ -11,7 +11,7 @@ from assistive_teleop.errors import CheckpointError, ConfigError
 __all__ = ["ModelConfig"]
 
 # Fields added after checkpoints were shipped, with the value that reproduces the older models exactly.
-_ADDED_LATER: dict[str, Any] = {"condition_on_actor": False, "residual_objects": False}
+_ADDED_LATER: dict[str, Any] = {"condition_on_actor": False, "residual_objects": False, "use_offset_embedding": False}
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,11 @@ class ModelConfig:
     # plus std * output) rather than from the dataset mean. A forecast's first step should be close to the
     # step just seen; results/cpu/clock_stack/ measured the plain model 18-47 mm off there.
     residual_objects: bool = False
+    # Beyond the paper: every step also carries its offset from the forecast point, t - T_p (a learned
+    # embedding, zero at initialisation, so a model gaining it keeps its function). Without it a masked step
+    # can tell how far ahead it lies only by finding the last observed step through attention; the plain
+    # models' first forecast step lands 30-90 mm from the step just seen (results/cpu/offset_stack/).
+    use_offset_embedding: bool = False
     state_dim: int = spec.STATE_DIM
     action_dim: int = spec.ACTION_DIM
 

@@ -109,6 +109,8 @@ class ForecastTransformer(nn.Module):
         self.index_emb = nn.Embedding(cfg.block_size, half) if cfg.use_index_embedding else None
         # Who acts at a masked step: 0 robot, 1 expert (a demonstration or a person's intervention).
         self.actor_emb = nn.Embedding(2, half) if cfg.condition_on_actor else None
+        # Offset from the forecast point, t - T_p in [-block_size, block_size), stored shifted by block_size.
+        self.offset_emb = nn.Embedding(2 * cfg.block_size, half) if cfg.use_offset_embedding else None
         self.ln_in = nn.LayerNorm(cfg.n_embd)
         self.drop = nn.Dropout(cfg.dropout)
         self.blocks = nn.ModuleList([Block(cfg) for _ in range(cfg.n_layer)])
@@ -119,8 +121,9 @@ class ForecastTransformer(nn.Module):
         for name, p in self.named_parameters():
             if name.endswith("proj.weight"):  # GPT-2: scale residual projections by depth
                 nn.init.normal_(p, mean=0.0, std=0.02 / math.sqrt(2 * cfg.n_layer))
-        if self.actor_emb is not None:  # zero: a model gaining the embedding keeps its function at first
-            nn.init.zeros_(self.actor_emb.weight)
+        for emb in (self.actor_emb, self.offset_emb):  # zero: a model gaining one keeps its function at first
+            if emb is not None:
+                nn.init.zeros_(emb.weight)
 
     @staticmethod
     def _init_weights(m: nn.Module) -> None:
@@ -176,6 +179,9 @@ class ForecastTransformer(nn.Module):
             n_emb = n_emb + self.pos_emb(tok)  # (B, T, C/2)
         if self.index_emb is not None:
             n_emb = n_emb + self.index_emb(torch.arange(n_steps, device=state.device))  # (T, C/2) broadcast
+        if self.offset_emb is not None:  # observed is a prefix: T_p = its count per row
+            offset = torch.arange(n_steps, device=state.device) - observed.sum(1, keepdim=True)  # (B, T)
+            n_emb = n_emb + self.offset_emb(offset + self.cfg.block_size)  # (B, T, C/2)
         if self.actor_emb is not None:
             who = actor if actor is not None else torch.ones_like(tokens)  # (B, T)
             n_emb = n_emb + torch.where(obs, 0.0, self.actor_emb(who))  # (B, T, C/2), masked steps only

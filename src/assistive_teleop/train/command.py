@@ -46,6 +46,9 @@ class _SharedOptions:
     condition_on_actor: bool = False
     """Tell the model who acts at each future step (robot or expert) and forecast the expert (beyond the
     paper, for learning from assisted episodes; a model without the embedding gains it, zero-initialised)."""
+    offset_embedding: bool = False
+    """Give every step an embedding of its offset from the forecast point, t - T_p (beyond the paper,
+    ModelConfig.use_offset_embedding; a model without one gains it, zero-initialised)."""
     window_anchor: Literal["start", "forecast"] = "start"
     """Where training windows start: "start" uniformly over the episode, "forecast" as the rollout places them
     (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
@@ -242,6 +245,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
     result = train(
         preset, train_eps, valid_eps, cmd.out, init=cmd.init, steps=cmd.steps, time_budget_s=budget,
         budget_clock=cmd.budget_clock, seed=cmd.seed, record=record, condition_on_actor=cmd.condition_on_actor,
+        offset_embedding=cmd.offset_embedding,
     )  # fmt: skip
     v = result.best_valid
     print(

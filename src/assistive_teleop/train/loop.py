@@ -84,11 +84,18 @@ def batch_to_torch(b: WindowBatch, device: torch.device) -> dict[str, torch.Tens
     }
 
 
-def with_actor_embedding(model: ForecastTransformer) -> ForecastTransformer:
-    """A copy of ``model`` with the who-acts embedding added (zero, so its forecasts are unchanged)."""
-    grown = ForecastTransformer(replace(model.cfg, condition_on_actor=True), model.normalizer)
+# The embeddings a loaded model can gain (zero-initialised, so its forecasts are unchanged): config field -> weight.
+_GROWABLE = {"condition_on_actor": "actor_emb.weight", "use_offset_embedding": "offset_emb.weight"}
+
+
+def with_embeddings(model: ForecastTransformer, *fields: str) -> ForecastTransformer:
+    """A copy of ``model`` that also has the embeddings of config ``fields`` (those it lacks), each zero."""
+    add = [f for f in fields if not getattr(model.cfg, f)]
+    if not add:
+        return model
+    grown = ForecastTransformer(replace(model.cfg, **dict.fromkeys(add, True)), model.normalizer)
     missing, unexpected = grown.load_state_dict(model.state_dict(), strict=False)
-    assert missing == ["actor_emb.weight"] and not unexpected, (missing, unexpected)
+    assert sorted(missing) == sorted(_GROWABLE[f] for f in add) and not unexpected, (missing, unexpected)
     return grown
 
 
@@ -208,13 +215,15 @@ def train(
     record: dict[str, Any] | None = None,
     progress: bool = True,
     condition_on_actor: bool = False,
+    offset_embedding: bool = False,
 ) -> TrainResult:
     """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
 
     With ``init`` the model config and normalisation statistics come from that checkpoint (the fine-tuned
     model keeps the function it starts from); otherwise from ``preset`` and the training episodes.
-    ``condition_on_actor`` gives the model the who-acts embedding (``ModelConfig.condition_on_actor``); an
-    ``init`` model without one gains it, zero-initialised.
+    ``condition_on_actor`` gives the model the who-acts embedding (``ModelConfig.condition_on_actor``) and
+    ``offset_embedding`` the offset-from-the-forecast-point one (``ModelConfig.use_offset_embedding``); an
+    ``init`` model without them gains them, zero-initialised.
     """
     out = Path(out)
     rank, world, device = _distributed()
@@ -229,18 +238,20 @@ def train(
     # "cpu": this process's CPU seconds, so that runs sharing a loaded machine get equal compute.
     clock = time.process_time if budget_clock == "cpu" else time.monotonic
 
+    grow = [
+        f for f, on in (("condition_on_actor", condition_on_actor), ("use_offset_embedding", offset_embedding)) if on
+    ]
     torch.manual_seed(seed)
     if init is not None:
         loaded = ckpt.load_checkpoint(init)
         model = loaded.model
-        if condition_on_actor and not model.cfg.condition_on_actor:
-            model = with_actor_embedding(model)
+        model = with_embeddings(model, *grow)
         if model.cfg.block_size < preset.window:
             raise ConfigError(
                 f"--init model has block_size {model.cfg.block_size} < the preset's window {preset.window}"
             )
     else:
-        cfg = replace(preset.model, condition_on_actor=True) if condition_on_actor else preset.model
+        cfg = replace(preset.model, **dict.fromkeys(grow, True))
         stats_sampler = WindowSampler(
             train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
             anchor=preset.window_anchor,
