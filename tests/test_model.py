@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from assistive_teleop import spec
 from assistive_teleop.data.windows import WindowSampler
 from assistive_teleop.errors import CheckpointError, ConfigError
 from assistive_teleop.model import ForecastTransformer, LossConfig, ModelConfig, forecast_loss
@@ -26,12 +27,14 @@ def _inputs(B: int = 2, T: int = 50, past: int = 20, seed: int = 0) -> tuple[tor
     return state, action, tokens, observed
 
 
-@pytest.mark.parametrize(("causal", "offset"), [(True, False), (False, False), (True, True)])
-def test_masked_future_inputs_cannot_leak(causal: bool, offset: bool) -> None:
+@pytest.mark.parametrize(("causal", "extras"), [(True, False), (False, False), (True, True)])
+def test_masked_future_inputs_cannot_leak(causal: bool, extras: bool) -> None:
     torch.manual_seed(0)
-    model = ForecastTransformer(replace(TINY, causal=causal, use_offset_embedding=offset)).eval()
-    if model.offset_emb is not None:  # zero at initialisation: give it weights, as after training
-        torch.nn.init.normal_(model.offset_emb.weight)
+    cfg = replace(TINY, causal=causal, use_offset_embedding=extras, object_pointer=extras)
+    model = ForecastTransformer(cfg).eval()
+    for part in (model.offset_emb, model.pointer):  # no-ops at initialisation: give them weights, as if trained
+        if part is not None:
+            torch.nn.init.normal_(part.weight)
     state, action, tokens, observed = _inputs()
     out = model(state, action, tokens, observed)
     future = ~observed
@@ -175,6 +178,42 @@ def test_offset_embedding_starts_as_a_no_op_and_tells_each_step_how_far_ahead_it
     grown(state, action, tokens, observed)
     assert torch.equal(seen[0][0], torch.arange(50.0) - 20)  # -20 .. -1 observed, 0 = the first forecast step
     assert with_embeddings(grown, "use_offset_embedding") is grown  # nothing to add
+
+
+def test_object_pointer_starts_as_a_no_op_and_points_at_the_last_observed_object() -> None:
+    from assistive_teleop.train.loop import with_embeddings
+
+    torch.manual_seed(0)
+    plain = ForecastTransformer(TINY).eval()
+    grown = with_embeddings(plain, "object_pointer").eval()
+    assert grown.pointer is not None
+    state, action, tokens, observed = _inputs(past=20)
+    state[..., spec.STATE_OBJECTS] *= 0.1  # object slots: positions within 10 cm or so, as in a real scene
+    state[:, :, 22:29] = 0.0  # slot 2 absent (zero-filled)
+    with torch.no_grad():
+        before, after = plain(state, action, tokens, observed), grown(state, action, tokens, observed)
+    assert torch.allclose(before[0], after[0], atol=1e-4) and torch.allclose(before[1], after[1], atol=1e-4)
+    width = 1 + 4 * spec.NUM_SLOTS
+
+    def point_at(slot: int) -> None:  # every step chooses ``slot`` (0: free, j >= 1: object j - 1), offset 0
+        with torch.no_grad():
+            grown.pointer.weight.zero_()
+            grown.pointer.bias.zero_()
+            grown.pointer.bias.view(2, width)[:, slot] = 50.0
+
+    point_at(2)  # object slot 1, seen at the last observed step (19)
+    s_out, a_out = grown(state, action, tokens, observed)
+    seen = state[:, 19, spec.object_slice(1)][:, :3]  # (B, 3)
+    assert torch.allclose(s_out[..., :3], seen[:, None].expand_as(s_out[..., :3]), atol=1e-5)
+    assert torch.allclose(a_out[..., :3], s_out[..., :3]) and torch.equal(s_out[..., 3:], before[0][..., 3:])
+    moved = state.clone()
+    moved[:, 19, spec.object_slice(1).start] += 0.05  # the object is seen 5 cm further along x: so is the forecast
+    assert torch.allclose(grown(moved, action, tokens, observed)[0][..., 0], s_out[..., 0] + 0.05, atol=1e-5)
+    point_at(3)  # slot 2 is absent: no weight however large its logit; the other choices share it equally
+    s_out = grown(state, action, tokens, observed)[0]
+    slots = state[:, 19, spec.STATE_OBJECTS].reshape(2, spec.NUM_SLOTS, 7)[:, [0, 1, 3], :3]  # present slots
+    expected = (before[0][..., :3] + slots.sum(1)[:, None]) / 4
+    assert torch.allclose(s_out[..., :3], expected, atol=1e-5)
 
 
 def test_actor_embedding_reads_masked_steps_only_and_starts_as_a_no_op() -> None:

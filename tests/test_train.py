@@ -229,9 +229,11 @@ def test_train_and_finetune_commands_read_stores_and_record_their_data(
     assert "--condition-on-actor" in json.loads((actor / "best" / "config.json").read_text())["training"]["command"]
     ahead = tmp_path / "ft_offset"  # likewise the offset-from-the-forecast-point embedding, with a λ of its own
     main(["finetune", "--init", str(actor / "best"), "--data", str(store), "--out", str(ahead), "--steps", "1",
-          "--offset-embedding", "--gripper-weight", "0.05"])  # fmt: skip
+          "--offset-embedding", "--object-pointer", "--gripper-weight", "0.05"])  # fmt: skip
     grown = load_checkpoint(ahead / "best")
-    assert grown.model.cfg.use_offset_embedding and grown.model.cfg.condition_on_actor
+    assert (
+        grown.model.cfg.use_offset_embedding and grown.model.cfg.object_pointer and grown.model.cfg.condition_on_actor
+    )
     assert json.loads((ahead / "best" / "config.json").read_text())["training"]["loss"]["gripper_weight"] == 0.05
     with pytest.raises(SystemExit) as exit_info:  # the CLI prints the project error, no traceback
         main(["train", "--data", str(tmp_path / "missing.hdf5"), "--out", str(tmp_path / "x")])

@@ -11,7 +11,12 @@ from assistive_teleop.errors import CheckpointError, ConfigError
 __all__ = ["ModelConfig"]
 
 # Fields added after checkpoints were shipped, with the value that reproduces the older models exactly.
-_ADDED_LATER: dict[str, Any] = {"condition_on_actor": False, "residual_objects": False, "use_offset_embedding": False}
+_ADDED_LATER: dict[str, Any] = {
+    "condition_on_actor": False,
+    "residual_objects": False,
+    "use_offset_embedding": False,
+    "object_pointer": False,
+}
 
 
 @dataclass(frozen=True)
@@ -49,6 +54,12 @@ class ModelConfig:
     # can tell how far ahead it lies only by finding the last observed step through attention; the plain
     # models' first forecast step lands 30-90 mm from the step just seen (results/cpu/offset_stack/).
     use_offset_embedding: bool = False
+    # Beyond the paper: the end-effector positions of the forecast (state and action target) can point at an
+    # object. Per step a softmax over {free, each present object} mixes the free prediction with each object's
+    # last observed position plus a learned offset. The plain models move their forecast grasp only ~0.65 cm per
+    # cm the block moves (results/cpu/pointer_stack/), and so close ~3 cm short of it; a pointer moves 1:1.
+    # Starts as (almost exactly) a no-op: the free choice has a large initial logit.
+    object_pointer: bool = False
     state_dim: int = spec.STATE_DIM
     action_dim: int = spec.ACTION_DIM
 

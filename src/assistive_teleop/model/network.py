@@ -94,6 +94,18 @@ class Block(nn.Module):
         return x + self.mlp(self.ln_2(x))
 
 
+# The object pointer (ModelConfig.object_pointer): per output, 1 free + J object logits and J 3-D offsets.
+_POINTER_WIDTH = 1 + 4 * spec.NUM_SLOTS
+POINTER_FREE_LOGIT = 10.0  # initial logit of "free": the pointer starts as a no-op (within ~1e-5 m)
+POINTER_OFFSET_SCALE = 0.1  # metres per unit of offset output
+
+
+def _last_observed(state: torch.Tensor, observed: torch.Tensor) -> torch.Tensor:
+    """(B, 36) fp32: each row's state at its last observed step (``observed`` is a prefix)."""
+    last = (observed.sum(1) - 1).clamp(min=0)  # (B,)
+    return state[torch.arange(state.shape[0], device=state.device), last].float()
+
+
 class ForecastTransformer(nn.Module):
     """States and actions of T_p observed steps in, states and actions of all T steps out."""
 
@@ -111,6 +123,8 @@ class ForecastTransformer(nn.Module):
         self.actor_emb = nn.Embedding(2, half) if cfg.condition_on_actor else None
         # Offset from the forecast point, t - T_p in [-block_size, block_size), stored shifted by block_size.
         self.offset_emb = nn.Embedding(2 * cfg.block_size, half) if cfg.use_offset_embedding else None
+        # Object pointer, for the EE state and the action target: 1 + J logits and J offsets (3) each.
+        self.pointer = nn.Linear(cfg.n_embd, 2 * _POINTER_WIDTH) if cfg.object_pointer else None
         self.ln_in = nn.LayerNorm(cfg.n_embd)
         self.drop = nn.Dropout(cfg.dropout)
         self.blocks = nn.ModuleList([Block(cfg) for _ in range(cfg.n_layer)])
@@ -124,6 +138,11 @@ class ForecastTransformer(nn.Module):
         for emb in (self.actor_emb, self.offset_emb):  # zero: a model gaining one keeps its function at first
             if emb is not None:
                 nn.init.zeros_(emb.weight)
+        if self.pointer is not None:  # "free" wins: softmax weight 1 - 4e-5 per slot, offsets zero
+            nn.init.zeros_(self.pointer.weight)
+            with torch.no_grad():
+                self.pointer.bias.zero_()
+                self.pointer.bias.view(2, _POINTER_WIDTH)[:, 0] = POINTER_FREE_LOGIT
 
     @staticmethod
     def _init_weights(m: nn.Module) -> None:
@@ -191,11 +210,36 @@ class ForecastTransformer(nn.Module):
         x = self.blocks[-1](x, predict_from)  # (B, T', C)
         y = self.ln_f(x)  # (B, T', C)
         state_out = self.normalizer.unnormalize_state(self.state_head(y))  # (B, T', 36) fp32
-        if self.cfg.residual_objects:  # objects: the last observed value + std * output (not mean + std * output)
-            last = (observed.sum(1) - 1).clamp(min=0)  # (B,)
-            seen = state[torch.arange(state.shape[0], device=state.device), last].float()  # (B, 36)
+        seen = _last_observed(state, observed) if self.cfg.residual_objects or self.pointer is not None else None
+        if seen is not None and self.cfg.residual_objects:  # objects: the last observed value + std * output
             shift = torch.zeros_like(seen)  # (B, 36)
             shift[:, spec.STATE_OBJECTS] = seen[:, spec.STATE_OBJECTS] - self.normalizer.state_mean[spec.STATE_OBJECTS]
             state_out = state_out + shift[:, None]  # (B, T', 36)
         action_out = self.normalizer.unnormalize_action(self.action_head(y))  # (B, T', 8) fp32
+        if seen is not None and self.pointer is not None:
+            state_out, action_out = self._point(self.pointer(y).float(), seen, state_out, action_out)
+        return state_out, action_out
+
+    @staticmethod
+    def _point(
+        out: torch.Tensor, seen: torch.Tensor, state_out: torch.Tensor, action_out: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """EE positions = w_free * free prediction + sum_j w_j * (object j's last observed position + offset_j).
+
+        ``out`` (B, T', 2 * (1 + 4J)) pointer outputs; ``seen`` (B, 36) the last observed state, whose object
+        slots are poses in the EE frame at T_p - 1, i.e. in the window frame. Absent slots (zero quaternion)
+        get no weight.
+        """
+        B, T, J = out.shape[0], out.shape[1], spec.NUM_SLOTS
+        out = out.view(B, T, 2, _POINTER_WIDTH)
+        objects = seen[:, spec.STATE_OBJECTS].view(B, J, spec.POSE_DIM)  # (B, J, 7)
+        present = torch.linalg.vector_norm(objects[..., 3:], dim=-1) > 1e-6  # (B, J)
+        allowed = torch.cat([torch.ones_like(present[:, :1]), present], dim=1)  # (B, 1 + J)
+        w = out[..., : 1 + J].masked_fill(~allowed[:, None, None], float("-inf")).softmax(-1)  # (B, T', 2, 1 + J)
+        offsets = POINTER_OFFSET_SCALE * out[..., 1 + J :].reshape(B, T, 2, J, 3)  # (B, T', 2, J, 3) metres
+        at_object = objects[:, None, None, :, :3] + offsets  # (B, T', 2, J, 3)
+        free = torch.stack([state_out[..., :3], action_out[..., :3]], dim=2)  # (B, T', 2, 3)
+        pos = w[..., :1] * free + (w[..., 1:, None] * at_object).sum(-2)  # (B, T', 2, 3)
+        state_out = torch.cat([pos[:, :, 0], state_out[..., 3:]], dim=-1)
+        action_out = torch.cat([pos[:, :, 1], action_out[..., 3:]], dim=-1)
         return state_out, action_out

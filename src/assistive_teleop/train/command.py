@@ -49,6 +49,10 @@ class _SharedOptions:
     offset_embedding: bool = False
     """Give every step an embedding of its offset from the forecast point, t - T_p (beyond the paper,
     ModelConfig.use_offset_embedding; a model without one gains it, zero-initialised)."""
+    object_pointer: bool = False
+    """Let the forecast's end-effector positions point at an object: its last observed position plus a learned
+    offset, mixed with the free prediction by a learned softmax (beyond the paper, ModelConfig.object_pointer;
+    a model without one gains it as a no-op)."""
     window_anchor: Literal["start", "forecast"] = "start"
     """Where training windows start: "start" uniformly over the episode, "forecast" as the rollout places them
     (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
@@ -245,7 +249,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
     result = train(
         preset, train_eps, valid_eps, cmd.out, init=cmd.init, steps=cmd.steps, time_budget_s=budget,
         budget_clock=cmd.budget_clock, seed=cmd.seed, record=record, condition_on_actor=cmd.condition_on_actor,
-        offset_embedding=cmd.offset_embedding,
+        offset_embedding=cmd.offset_embedding, object_pointer=cmd.object_pointer,
     )  # fmt: skip
     v = result.best_valid
     print(

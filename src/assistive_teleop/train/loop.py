@@ -84,18 +84,23 @@ def batch_to_torch(b: WindowBatch, device: torch.device) -> dict[str, torch.Tens
     }
 
 
-# The embeddings a loaded model can gain (zero-initialised, so its forecasts are unchanged): config field -> weight.
-_GROWABLE = {"condition_on_actor": "actor_emb.weight", "use_offset_embedding": "offset_emb.weight"}
+# The parts a loaded model can gain, initialised so that its forecasts do not change: config field -> weights.
+_GROWABLE = {
+    "condition_on_actor": ("actor_emb.weight",),
+    "use_offset_embedding": ("offset_emb.weight",),
+    "object_pointer": ("pointer.weight", "pointer.bias"),
+}
 
 
 def with_embeddings(model: ForecastTransformer, *fields: str) -> ForecastTransformer:
-    """A copy of ``model`` that also has the embeddings of config ``fields`` (those it lacks), each zero."""
+    """A copy of ``model`` that also has the parts of config ``fields`` (those it lacks; ``_GROWABLE``), each
+    initialised as a no-op."""
     add = [f for f in fields if not getattr(model.cfg, f)]
     if not add:
         return model
     grown = ForecastTransformer(replace(model.cfg, **dict.fromkeys(add, True)), model.normalizer)
     missing, unexpected = grown.load_state_dict(model.state_dict(), strict=False)
-    assert sorted(missing) == sorted(_GROWABLE[f] for f in add) and not unexpected, (missing, unexpected)
+    assert sorted(missing) == sorted(w for f in add for w in _GROWABLE[f]) and not unexpected, (missing, unexpected)
     return grown
 
 
@@ -216,14 +221,16 @@ def train(
     progress: bool = True,
     condition_on_actor: bool = False,
     offset_embedding: bool = False,
+    object_pointer: bool = False,
 ) -> TrainResult:
     """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
 
     With ``init`` the model config and normalisation statistics come from that checkpoint (the fine-tuned
     model keeps the function it starts from); otherwise from ``preset`` and the training episodes.
     ``condition_on_actor`` gives the model the who-acts embedding (``ModelConfig.condition_on_actor``) and
-    ``offset_embedding`` the offset-from-the-forecast-point one (``ModelConfig.use_offset_embedding``); an
-    ``init`` model without them gains them, zero-initialised.
+    ``offset_embedding`` the offset-from-the-forecast-point one (``ModelConfig.use_offset_embedding``),
+    ``object_pointer`` the object pointer (``ModelConfig.object_pointer``); an ``init`` model without them
+    gains them, initialised as no-ops.
     """
     out = Path(out)
     rank, world, device = _distributed()
@@ -238,9 +245,8 @@ def train(
     # "cpu": this process's CPU seconds, so that runs sharing a loaded machine get equal compute.
     clock = time.process_time if budget_clock == "cpu" else time.monotonic
 
-    grow = [
-        f for f, on in (("condition_on_actor", condition_on_actor), ("use_offset_embedding", offset_embedding)) if on
-    ]
+    flags = {"condition_on_actor": condition_on_actor, "use_offset_embedding": offset_embedding}
+    grow = [f for f, on in (flags | {"object_pointer": object_pointer}).items() if on]
     torch.manual_seed(seed)
     if init is not None:
         loaded = ckpt.load_checkpoint(init)
