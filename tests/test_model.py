@@ -188,20 +188,20 @@ def test_object_pointer_starts_as_a_no_op_and_points_at_the_last_observed_object
     grown = with_embeddings(plain, "object_pointer").eval()
     assert grown.pointer is not None
     state, action, tokens, observed = _inputs(past=20)
-    state[..., spec.STATE_OBJECTS] *= 0.1  # object slots: positions within 10 cm or so, as in a real scene
     state[:, :, 22:29] = 0.0  # slot 2 absent (zero-filled)
     with torch.no_grad():
         before, after = plain(state, action, tokens, observed), grown(state, action, tokens, observed)
-    assert torch.allclose(before[0], after[0], atol=1e-4) and torch.allclose(before[1], after[1], atol=1e-4)
+    assert torch.equal(before[0], after[0]) and torch.equal(before[1], after[1])
     width = 1 + 4 * spec.NUM_SLOTS
 
-    def point_at(slot: int) -> None:  # every step chooses ``slot`` (0: free, j >= 1: object j - 1), offset 0
+    def point_at(*logits: float) -> None:  # gate fully open; the slots' logits as given; offsets 0
         with torch.no_grad():
             grown.pointer.weight.zero_()
             grown.pointer.bias.zero_()
-            grown.pointer.bias.view(2, width)[:, slot] = 50.0
+            grown.pointer.bias.view(2, width)[:, 0] = 20.0
+            grown.pointer.bias.view(2, width)[:, 1 : 1 + spec.NUM_SLOTS] = torch.tensor(logits)
 
-    point_at(2)  # object slot 1, seen at the last observed step (19)
+    point_at(0.0, 50.0, 0.0, 0.0)  # object slot 1, seen at the last observed step (19)
     s_out, a_out = grown(state, action, tokens, observed)
     seen = state[:, 19, spec.object_slice(1)][:, :3]  # (B, 3)
     assert torch.allclose(s_out[..., :3], seen[:, None].expand_as(s_out[..., :3]), atol=1e-5)
@@ -209,11 +209,13 @@ def test_object_pointer_starts_as_a_no_op_and_points_at_the_last_observed_object
     moved = state.clone()
     moved[:, 19, spec.object_slice(1).start] += 0.05  # the object is seen 5 cm further along x: so is the forecast
     assert torch.allclose(grown(moved, action, tokens, observed)[0][..., 0], s_out[..., 0] + 0.05, atol=1e-5)
-    point_at(3)  # slot 2 is absent: no weight however large its logit; the other choices share it equally
+    point_at(0.0, 0.0, 50.0, 0.0)  # slot 2 is absent: no weight however large its logit; the others share it
     s_out = grown(state, action, tokens, observed)[0]
     slots = state[:, 19, spec.STATE_OBJECTS].reshape(2, spec.NUM_SLOTS, 7)[:, [0, 1, 3], :3]  # present slots
-    expected = (before[0][..., :3] + slots.sum(1)[:, None]) / 4
-    assert torch.allclose(s_out[..., :3], expected, atol=1e-5)
+    assert torch.allclose(s_out[..., :3], slots.mean(1)[:, None].expand_as(s_out[..., :3]), atol=1e-5)
+    state[..., spec.STATE_OBJECTS] = 0.0  # no object at all: the free path, whatever the pointer says
+    with torch.no_grad():
+        assert torch.equal(grown(state, action, tokens, observed)[0], plain(state, action, tokens, observed)[0])
 
 
 def test_actor_embedding_reads_masked_steps_only_and_starts_as_a_no_op() -> None:

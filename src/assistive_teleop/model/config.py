@@ -55,10 +55,10 @@ class ModelConfig:
     # models' first forecast step lands 30-90 mm from the step just seen (results/cpu/offset_stack/).
     use_offset_embedding: bool = False
     # Beyond the paper: the end-effector positions of the forecast (state and action target) can point at an
-    # object. Per step a softmax over {free, each present object} mixes the free prediction with each object's
-    # last observed position plus a learned offset. The plain models move their forecast grasp only ~0.65 cm per
-    # cm the block moves (results/cpu/pointer_stack/), and so close ~3 cm short of it; a pointer moves 1:1.
-    # Starts as (almost exactly) a no-op: the free choice has a large initial logit.
+    # object. Per step a learned gate in (-1, 1) moves the free prediction towards a softmax mix of the present
+    # objects' last observed positions, each plus a learned offset. The plain models move their forecast grasp
+    # only ~0.65 cm per cm the block moves (results/cpu/pointer_stack/), and so close ~3 cm short of it; at
+    # gate 1 the forecast moves 1:1 with the object. Starts as an exact no-op (gate 0).
     object_pointer: bool = False
     state_dim: int = spec.STATE_DIM
     action_dim: int = spec.ACTION_DIM

@@ -94,9 +94,8 @@ class Block(nn.Module):
         return x + self.mlp(self.ln_2(x))
 
 
-# The object pointer (ModelConfig.object_pointer): per output, 1 free + J object logits and J 3-D offsets.
+# The object pointer (ModelConfig.object_pointer): per output, a gate, J object logits and J 3-D offsets.
 _POINTER_WIDTH = 1 + 4 * spec.NUM_SLOTS
-POINTER_FREE_LOGIT = 10.0  # initial logit of "free": the pointer starts as a no-op (within ~1e-5 m)
 POINTER_OFFSET_SCALE = 0.1  # metres per unit of offset output
 
 
@@ -138,11 +137,9 @@ class ForecastTransformer(nn.Module):
         for emb in (self.actor_emb, self.offset_emb):  # zero: a model gaining one keeps its function at first
             if emb is not None:
                 nn.init.zeros_(emb.weight)
-        if self.pointer is not None:  # "free" wins: softmax weight 1 - 4e-5 per slot, offsets zero
+        if self.pointer is not None:  # all zero: gate 0, so the free path exactly
             nn.init.zeros_(self.pointer.weight)
-            with torch.no_grad():
-                self.pointer.bias.zero_()
-                self.pointer.bias.view(2, _POINTER_WIDTH)[:, 0] = POINTER_FREE_LOGIT
+            nn.init.zeros_(self.pointer.bias)
 
     @staticmethod
     def _init_weights(m: nn.Module) -> None:
@@ -224,22 +221,23 @@ class ForecastTransformer(nn.Module):
     def _point(
         out: torch.Tensor, seen: torch.Tensor, state_out: torch.Tensor, action_out: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """EE positions = w_free * free prediction + sum_j w_j * (object j's last observed position + offset_j).
+        """EE positions = free + tanh(gate) * sum_j w_j * (object j's last observed position + offset_j - free).
 
-        ``out`` (B, T', 2 * (1 + 4J)) pointer outputs; ``seen`` (B, 36) the last observed state, whose object
-        slots are poses in the EE frame at T_p - 1, i.e. in the window frame. Absent slots (zero quaternion)
-        get no weight.
+        ``out`` (B, T', 2 * (1 + 4J)) pointer outputs (per output: gate, J logits, J offsets); ``seen`` (B, 36)
+        the last observed state, whose object slots are poses in the EE frame at T_p - 1, i.e. in the window
+        frame. ``w`` is a softmax over the present slots (zero quaternion: absent). All zero: the free path.
         """
         B, T, J = out.shape[0], out.shape[1], spec.NUM_SLOTS
         out = out.view(B, T, 2, _POINTER_WIDTH)
         objects = seen[:, spec.STATE_OBJECTS].view(B, J, spec.POSE_DIM)  # (B, J, 7)
         present = torch.linalg.vector_norm(objects[..., 3:], dim=-1) > 1e-6  # (B, J)
-        allowed = torch.cat([torch.ones_like(present[:, :1]), present], dim=1)  # (B, 1 + J)
-        w = out[..., : 1 + J].masked_fill(~allowed[:, None, None], float("-inf")).softmax(-1)  # (B, T', 2, 1 + J)
+        gate = torch.tanh(out[..., :1]) * present.any(-1)[:, None, None, None]  # (B, T', 2, 1)
+        w = out[..., 1 : 1 + J].masked_fill(~present[:, None, None], float("-inf")).softmax(-1)  # (B, T', 2, J)
+        w = torch.nan_to_num(w)  # no object present: all -inf, and the gate is 0 anyway
         offsets = POINTER_OFFSET_SCALE * out[..., 1 + J :].reshape(B, T, 2, J, 3)  # (B, T', 2, J, 3) metres
-        at_object = objects[:, None, None, :, :3] + offsets  # (B, T', 2, J, 3)
         free = torch.stack([state_out[..., :3], action_out[..., :3]], dim=2)  # (B, T', 2, 3)
-        pos = w[..., :1] * free + (w[..., 1:, None] * at_object).sum(-2)  # (B, T', 2, 3)
+        at_object = objects[:, None, None, :, :3] + offsets - free[..., None, :]  # (B, T', 2, J, 3)
+        pos = free + gate * (w[..., None] * at_object).sum(-2)  # (B, T', 2, 3)
         state_out = torch.cat([pos[:, :, 0], state_out[..., 3:]], dim=-1)
         action_out = torch.cat([pos[:, :, 1], action_out[..., 3:]], dim=-1)
         return state_out, action_out
