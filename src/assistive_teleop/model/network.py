@@ -232,8 +232,8 @@ class ForecastTransformer(nn.Module):
         objects = seen[:, spec.STATE_OBJECTS].view(B, J, spec.POSE_DIM)  # (B, J, 7)
         present = torch.linalg.vector_norm(objects[..., 3:], dim=-1) > 1e-6  # (B, J)
         gate = torch.tanh(out[..., :1]) * present.any(-1)[:, None, None, None]  # (B, T', 2, 1)
-        w = out[..., 1 : 1 + J].masked_fill(~present[:, None, None], float("-inf")).softmax(-1)  # (B, T', 2, J)
-        w = torch.nan_to_num(w)  # no object present: all -inf, and the gate is 0 anyway
+        # Absent slots: a finite -1e9 (not -inf), so that a row without objects stays finite (its gate is 0).
+        w = out[..., 1 : 1 + J].masked_fill(~present[:, None, None], -1e9).softmax(-1)  # (B, T', 2, J)
         offsets = POINTER_OFFSET_SCALE * out[..., 1 + J :].reshape(B, T, 2, J, 3)  # (B, T', 2, J, 3) metres
         free = torch.stack([state_out[..., :3], action_out[..., :3]], dim=2)  # (B, T', 2, 3)
         at_object = objects[:, None, None, :, :3] + offsets - free[..., None, :]  # (B, T', 2, J, 3)
