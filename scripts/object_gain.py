@@ -9,6 +9,8 @@ that frame step by step). The gain is how far the forecast end-effector position
 step moves along the shift, per metre of shift. An expert goes where the object is: gain 1. A forecast that
 ignores the object: gain 0.
 
+Also printed: how far the forecast's first step is from the demonstration's state there (mm).
+
 Session 7 (stack, 8 training demos, k = 1, 10, 20, 30; results/cpu/pointer_stack/): the shipped model
 `checkpoints/cpu/stack` 0.77, 0.73, 0.65, 0.64 -- a block 3 cm from where the demos usually had it is missed
 by about 1 cm, and blocks vary by several cm, which is the 28-33 mm miss measured at its closes
@@ -40,23 +42,29 @@ def shifted(states: np.ndarray, delta: np.ndarray, slot: int = 0) -> np.ndarray:
     return out
 
 
-def gains(fc: Forecaster, states: np.ndarray, actions: np.ndarray, pasts: tuple[int, ...]) -> dict[int, float]:
-    """Per observed past k: the mean gain over the two shifts, for one demonstration."""
+def gains(
+    fc: Forecaster, states: np.ndarray, actions: np.ndarray, pasts: tuple[int, ...]
+) -> dict[int, tuple[float, float]]:
+    """Per observed past k, for one demonstration: the mean gain over the two shifts, and how far (m) the
+    unshifted forecast's first step is from the demonstration's state at that step (the step just observed
+    at rollout: the end effector moves at most ~1 cm per step, so a good forecast is a few mm off)."""
     close = np.flatnonzero(actions[:, spec.ACTION_GRIPPER][:, 0] > 0.5)
     if not len(close):
         return {}
     c = int(close[0])
-    out: dict[int, float] = {}
+    out: dict[int, tuple[float, float]] = {}
     for k in pasts:
         if k >= c - 5:  # too close to the grasp to ask where it will be
             continue
-        at_close = []
+        at_close, first = [], 0.0
         for delta in (np.zeros(3), *SHIFTS):
             h = fc.new_history()
             h.extend(shifted(states[:k], delta), actions[:k])
             f = fc.forecast(h)
             at_close.append(f.ee_positions[min(c - k, len(f) - 1)])
-        out[k] = float(np.mean([np.dot(at_close[i + 1] - at_close[0], d) / np.dot(d, d) for i, d in enumerate(SHIFTS)]))
+            first = first or float(np.linalg.norm(f.ee_positions[0] - states[k, :3]))
+        gain = np.mean([np.dot(at_close[i + 1] - at_close[0], d) / np.dot(d, d) for i, d in enumerate(SHIFTS)])
+        out[k] = (float(gain), first)
     return out
 
 
@@ -75,12 +83,18 @@ def main() -> None:
     report = {}
     for ckpt in args.checkpoints:
         fc = Forecaster.load(ckpt)
-        per_k: dict[int, list[float]] = {}
+        per_k: dict[int, list[tuple[float, float]]] = {}
         for s, a in demos:
             for k, g in gains(fc, s, a, tuple(args.pasts)).items():
                 per_k.setdefault(k, []).append(g)
-        report[str(ckpt)] = {k: float(np.mean(v)) for k, v in sorted(per_k.items())}
-        print(f"{ckpt}: gain by observed steps " + ", ".join(f"k={k}: {g:.2f}" for k, g in report[str(ckpt)].items()))
+        report[str(ckpt)] = {
+            k: {"gain": float(np.mean([g for g, _ in v])), "first_step_mm": 1000 * float(np.mean([e for _, e in v]))}
+            for k, v in sorted(per_k.items())
+        }
+        print(
+            f"{ckpt}: by observed steps k, gain / first-step error "
+            + ", ".join(f"k={k}: {r['gain']:.2f} / {r['first_step_mm']:.0f} mm" for k, r in report[str(ckpt)].items())
+        )
     if args.json is not None:
         args.json.write_text(
             json.dumps({"task": args.task, "command": vars(args), "gain": report}, default=str, indent=2)
