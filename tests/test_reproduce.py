@@ -107,6 +107,10 @@ def test_the_paper_graph(tmp_path: Path) -> None:
     demo_seeds = max(j.kwargs["seed"] + j.kwargs["episodes"] for n, j in jobs.items() if n.startswith("demos/"))
     assert demo_seeds < EVAL_SEED
     assert [n for n in jobs if n.startswith("demos/")] == [f"demos/{t}" for t in ReproduceCommand().tasks]
+    trains = [n for n in jobs if n.startswith(("train/", "pretrain", "ablation/train"))]
+    assert not any(jobs[n].kwargs["object_pointer"] for n in trains)
+    pointed = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path, object_pointer=True), tmp_path, tmp_path)}
+    assert all(pointed[n].kwargs["object_pointer"] for n in trains)
 
 
 def test_unknown_stage_and_missing_inputs_are_refused(tmp_path: Path) -> None:

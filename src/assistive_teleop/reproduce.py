@@ -70,6 +70,9 @@ class ReproduceCommand:
     finetune_min: float | None = None
     """Per-model fine-tuning / scratch time budget in minutes (default: 12 for cpu, 240 for paper)."""
     eval_episodes: int = 50
+    object_pointer: bool = False
+    """Give every model it trains the object pointer (beyond the paper; ModelConfig.object_pointer). A
+    pretrained model without one, from an earlier run, gains it when fine-tuned."""
     ship_to: Path = Path("checkpoints")
     """Where stage ``ship`` puts each task's model (as <ship_to>/<preset>/<task>)."""
 
@@ -132,7 +135,9 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
     corpus = data / "pretrain_pick_place_sawyer.hdf5"
     pretrained = ckpt / "pretrained" / "best"
     # Budgets count CPU time: jobs share the machine, and scratch and fine-tuned models must get equal compute.
-    train = dict(preset=cmd.preset, time_budget_min=ft_min, threads=1, budget_clock="cpu")
+    train = dict(
+        preset=cmd.preset, time_budget_min=ft_min, threads=1, budget_clock="cpu", object_pointer=cmd.object_pointer
+    )
     jobs = [
         Job("corpus", _collect_job, dict(
             task="pick_place", robot="Sawyer", episodes=cmd.corpus_episodes, seed=CORPUS_SEED, out=corpus,
@@ -140,7 +145,7 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
         )),
         Job("pretrain", _train_job, dict(
             kind="train", data=(corpus,), out=ckpt / "pretrained", preset=cmd.preset, time_budget_min=pre_min,
-            seed=0, threads=1, budget_clock="cpu",
+            seed=0, threads=1, budget_clock="cpu", object_pointer=cmd.object_pointer,
         ), after=("corpus",)),
     ]  # fmt: skip
     for task in cmd.tasks:
