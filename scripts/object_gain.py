@@ -11,10 +11,10 @@ ignores the object: gain 0.
 
 Also printed: how far the forecast's first step is from the demonstration's state there (mm).
 
-Session 7 (stack, 8 training demos, k = 1, 10, 20, 30; results/cpu/pointer_stack/): the shipped model
+Session 7 (stack, 8 training demos, k = 1, 10, 20, 30; results/cpu/object_pointer/): the shipped model
 `checkpoints/cpu/stack` 0.77, 0.73, 0.65, 0.64 -- a block 3 cm from where the demos usually had it is missed
 by about 1 cm, and blocks vary by several cm, which is the 28-33 mm miss measured at its closes
-(`scripts/close_timing.py`).
+(`scripts/close_timing.py`). The same fine-tuning with the object pointer (`--object-pointer`): 0.89-0.92.
 """
 
 from __future__ import annotations

@@ -51,13 +51,14 @@ class ModelConfig:
     residual_objects: bool = False
     # Beyond the paper: every step also carries its offset from the forecast point, t - T_p (a learned
     # embedding, zero at initialisation, so a model gaining it keeps its function). Without it a masked step
-    # can tell how far ahead it lies only by finding the last observed step through attention; the plain
-    # models' first forecast step lands 30-90 mm from the step just seen (results/cpu/offset_stack/).
+    # can tell how far ahead it lies only by finding the last observed step through attention. Measured on
+    # stack (results/cpu/object_pointer/): auto 0.46 against 0.28 for the same fine-tuning without it (about
+    # two standard errors apart), and the first forecast step is as far off as before (68 against 45-65 mm).
     use_offset_embedding: bool = False
     # Beyond the paper: the end-effector positions of the forecast (state and action target) can point at an
     # object. Per step a learned gate in (-1, 1) moves the free prediction towards a softmax mix of the present
     # objects' last observed positions, each plus a learned offset. The plain models move their forecast grasp
-    # only ~0.65 cm per cm the block moves (results/cpu/pointer_stack/), and so close ~3 cm short of it; at
+    # only ~0.65 cm per cm the block moves (results/cpu/object_pointer/), and so close ~3 cm short of it; at
     # gate 1 the forecast moves 1:1 with the object. Starts as an exact no-op (gate 0).
     object_pointer: bool = False
     state_dim: int = spec.STATE_DIM
