@@ -2,12 +2,14 @@
 # Table 1's auto_pretrained column with the object pointer (session 7; results/cpu/table1_pointer/).
 #
 #   bash scripts/table1_pointer.sh TASK [TASK ...]     # run one lane per core, e.g. two halves of the tasks
-#   bash scripts/table1_pointer.sh --table             # then write the table from every finished lane
+#   bash scripts/table1_pointer.sh --table             # then write the table from every finished evaluation
 #
 # Each task: the shipped pretrained model fine-tuned on the task's demonstrations exactly as `reproduce`'s
 # train/<task>/finetuned job does, plus --object-pointer; then evaluated on Table 1's scenes (seeds 2000000-,
 # 50 per task, 57 for itch_scratch). Needs `reproduce --stages corpus pretrain demos` done under runs/reproduce.
-# Resumable: a finished fine-tuning is not redone.
+# Resumable: a finished fine-tuning is not redone. Session 7 also measured stack's assistive cell:
+#   .venv/bin/assistive-teleop eval --checkpoint runs/ptr/cpu/finetuned --tasks stack --episodes 50 \
+#     --seed-start 2000000 --modes assistive --workers 1 --out runs/ptr/cpu/eval/stack/assistive
 set -euo pipefail
 cd "$(dirname "$0")/.."
 A=".venv/bin/assistive-teleop"
@@ -20,7 +22,7 @@ import sys
 from pathlib import Path
 from assistive_teleop.eval.report import read_episodes, write_report
 root = Path(sys.argv[1])
-episodes = [e for p in sorted(root.glob("eval/*/auto_pretrained/episodes.csv")) for e in read_episodes(p)]
+episodes = [e for p in sorted(root.glob("eval/*/*/episodes.csv")) for e in read_episodes(p)]
 meta = {"checkpoint": str(root / "finetuned"), "seeds": [2000000, 2000056],
         "command": "bash scripts/table1_pointer.sh TASK ... && bash scripts/table1_pointer.sh --table"}
 write_report(episodes, Path("results/cpu/table1_pointer"), meta)
