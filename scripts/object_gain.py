@@ -56,13 +56,13 @@ def gains(
     for k in pasts:
         if k >= c - 5:  # too close to the grasp to ask where it will be
             continue
-        at_close, first = [], 0.0
+        paths = []  # forecast EE positions (T_f, 3): unshifted, then one per shift
         for delta in (np.zeros(3), *SHIFTS):
             h = fc.new_history()
             h.extend(shifted(states[:k], delta), actions[:k])
-            f = fc.forecast(h)
-            at_close.append(f.ee_positions[min(c - k, len(f) - 1)])
-            first = first or float(np.linalg.norm(f.ee_positions[0] - states[k, :3]))
+            paths.append(fc.forecast(h).ee_positions)
+        at_close = [p[min(c - k, len(p) - 1)] for p in paths]
+        first = float(np.linalg.norm(paths[0][0] - states[k, :3]))
         gain = np.mean([np.dot(at_close[i + 1] - at_close[0], d) / np.dot(d, d) for i, d in enumerate(SHIFTS)])
         out[k] = (float(gain), first)
     return out

@@ -162,11 +162,11 @@ def test_tiny_model_overfits_a_handful_of_windows() -> None:
 
 
 def test_offset_embedding_starts_as_a_no_op_and_tells_each_step_how_far_ahead_it_is() -> None:
-    from assistive_teleop.train.loop import with_embeddings
+    from assistive_teleop.train.loop import with_added_parts
 
     torch.manual_seed(0)
     plain = ForecastTransformer(TINY).eval()
-    grown = with_embeddings(plain, "use_offset_embedding").eval()
+    grown = with_added_parts(plain, "use_offset_embedding").eval()
     assert grown.cfg.use_offset_embedding and not plain.cfg.use_offset_embedding and grown.offset_emb is not None
     state, action, tokens, observed = _inputs(past=20)
     assert torch.equal(plain(state, action, tokens, observed)[0], grown(state, action, tokens, observed)[0])
@@ -177,15 +177,15 @@ def test_offset_embedding_starts_as_a_no_op_and_tells_each_step_how_far_ahead_it
     grown.offset_emb.register_forward_hook(lambda m, i, o: seen.append(o[..., 0] - TINY.block_size) and None)
     grown(state, action, tokens, observed)
     assert torch.equal(seen[0][0], torch.arange(50.0) - 20)  # -20 .. -1 observed, 0 = the first forecast step
-    assert with_embeddings(grown, "use_offset_embedding") is grown  # nothing to add
+    assert with_added_parts(grown, "use_offset_embedding") is grown  # nothing to add
 
 
 def test_object_pointer_starts_as_a_no_op_and_points_at_the_last_observed_object() -> None:
-    from assistive_teleop.train.loop import with_embeddings
+    from assistive_teleop.train.loop import with_added_parts
 
     torch.manual_seed(0)
     plain = ForecastTransformer(TINY).eval()
-    grown = with_embeddings(plain, "object_pointer").eval()
+    grown = with_added_parts(plain, "object_pointer").eval()
     assert grown.pointer is not None
     state, action, tokens, observed = _inputs(past=20)
     state[:, :, 22:29] = 0.0  # slot 2 absent (zero-filled)
@@ -219,11 +219,11 @@ def test_object_pointer_starts_as_a_no_op_and_points_at_the_last_observed_object
 
 
 def test_actor_embedding_reads_masked_steps_only_and_starts_as_a_no_op() -> None:
-    from assistive_teleop.train.loop import with_embeddings
+    from assistive_teleop.train.loop import with_added_parts
 
     torch.manual_seed(0)
     plain = ForecastTransformer(TINY).eval()
-    grown = with_embeddings(plain, "condition_on_actor").eval()
+    grown = with_added_parts(plain, "condition_on_actor").eval()
     assert grown.cfg.condition_on_actor and not plain.cfg.condition_on_actor
     state, action, tokens, observed = _inputs()
     robot = torch.zeros_like(tokens)

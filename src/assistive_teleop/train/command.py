@@ -50,9 +50,9 @@ class _SharedOptions:
     """Give every step an embedding of its offset from the forecast point, t - T_p (beyond the paper,
     ModelConfig.use_offset_embedding; a model without one gains it, zero-initialised)."""
     object_pointer: bool = False
-    """Let the forecast's end-effector positions point at an object: its last observed position plus a learned
-    offset, mixed with the free prediction by a learned softmax (beyond the paper, ModelConfig.object_pointer;
-    a model without one gains it as a no-op)."""
+    """Let the forecast's end-effector positions point at an object: a learned gate moves them towards a
+    softmax mix of the objects' last observed positions plus learned offsets (beyond the paper,
+    ModelConfig.object_pointer; a model without one gains it as a no-op)."""
     window_anchor: Literal["start", "forecast"] = "start"
     """Where training windows start: "start" uniformly over the episode, "forecast" as the rollout places them
     (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""

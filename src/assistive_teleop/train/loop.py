@@ -92,7 +92,7 @@ _GROWABLE = {
 }
 
 
-def with_embeddings(model: ForecastTransformer, *fields: str) -> ForecastTransformer:
+def with_added_parts(model: ForecastTransformer, *fields: str) -> ForecastTransformer:
     """A copy of ``model`` that also has the parts of config ``fields`` (those it lacks; ``_GROWABLE``), each
     initialised as a no-op."""
     add = [f for f in fields if not getattr(model.cfg, f)]
@@ -245,13 +245,17 @@ def train(
     # "cpu": this process's CPU seconds, so that runs sharing a loaded machine get equal compute.
     clock = time.process_time if budget_clock == "cpu" else time.monotonic
 
-    flags = {"condition_on_actor": condition_on_actor, "use_offset_embedding": offset_embedding}
-    grow = [f for f, on in (flags | {"object_pointer": object_pointer}).items() if on]
+    wanted = {
+        "condition_on_actor": condition_on_actor,
+        "use_offset_embedding": offset_embedding,
+        "object_pointer": object_pointer,
+    }
+    grow = [f for f, on in wanted.items() if on]
     torch.manual_seed(seed)
     if init is not None:
         loaded = ckpt.load_checkpoint(init)
         model = loaded.model
-        model = with_embeddings(model, *grow)
+        model = with_added_parts(model, *grow)
         if model.cfg.block_size < preset.window:
             raise ConfigError(
                 f"--init model has block_size {model.cfg.block_size} < the preset's window {preset.window}"
