@@ -2,20 +2,21 @@
 # Table 1's auto_pretrained column with the object pointer (session 7; results/cpu/table1_pointer/).
 #
 #   bash scripts/table1_pointer.sh TASK [TASK ...]     # run one lane per core, e.g. two halves of the tasks
+#   MODES="auto_scratch assistive" bash scripts/table1_pointer.sh TASK ...   # other columns (default: auto_pretrained)
 #   bash scripts/table1_pointer.sh --table             # then write the table from every finished evaluation
 #
 # Each task: the shipped pretrained model fine-tuned on the task's demonstrations exactly as `reproduce`'s
-# train/<task>/finetuned job does, plus --object-pointer; then evaluated on Table 1's scenes (seeds 2000000-,
-# 50 per task, 57 for itch_scratch). Needs `reproduce --stages corpus pretrain demos` done under runs/reproduce.
-# Resumable: a finished fine-tuning is not redone. Session 7 also measured stack's assistive cell:
-#   .venv/bin/assistive-teleop eval --checkpoint runs/ptr/cpu/finetuned --tasks stack --episodes 50 \
-#     --seed-start 2000000 --modes assistive --workers 1 --out runs/ptr/cpu/eval/stack/assistive
+# train/<task>/finetuned job does, plus --object-pointer; for auto_scratch, a model trained from scratch on the
+# same demos under the same budget, as reproduce's train/<task>/scratch job does, plus --object-pointer; then
+# evaluated on Table 1's scenes (seeds 2000000-, 50 per task, 57 for itch_scratch). Needs `reproduce --stages corpus pretrain demos` done under runs/reproduce.
+# Resumable: a finished training or evaluation is not redone.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 A=".venv/bin/assistive-teleop"
 SRC=runs/reproduce/cpu
 R=runs/ptr/cpu
-mkdir -p "$R/logs" "$R/finetuned"
+MODES="${MODES:-auto_pretrained}"
+mkdir -p "$R/logs" "$R/finetuned" "$R/scratch"
 if [ "${1:-}" = "--table" ]; then
   exec .venv/bin/python - "$R" <<'PY'
 import sys
@@ -36,7 +37,16 @@ for task in "$@"; do
       > "$R/logs/ft_$task.log" 2>&1
     touch "$R/finetuned/$task.done"
   fi
-  $A eval --checkpoint "$R/finetuned" --tasks "$task" --episodes "$n" --seed-start 2000000 --modes auto_pretrained \
-    --workers 1 --out "$R/eval/$task/auto_pretrained" > "$R/logs/eval_$task.log" 2>&1
+  if [[ " $MODES " == *" auto_scratch "* && ! -f "$R/scratch/$task.done" ]]; then
+    $A train --data "$SRC/data/$task.hdf5" --out "$R/scratch/$task" \
+      --preset cpu --time-budget-min 12 --budget-clock cpu --seed 0 --threads 1 --object-pointer \
+      > "$R/logs/scratch_$task.log" 2>&1
+    touch "$R/scratch/$task.done"
+  fi
+  for mode in $MODES; do
+    [ -f "$R/eval/$task/$mode/results.json" ] && continue
+    $A eval --checkpoint "$R/finetuned" --scratch-checkpoint "$R/scratch" --tasks "$task" --episodes "$n" \
+      --seed-start 2000000 --modes "$mode" --workers 1 --out "$R/eval/$task/$mode" > "$R/logs/eval_${task}_$mode.log" 2>&1
+  done
   echo "$task done $(date)" >> "$R/logs/lanes.log"
 done

@@ -11,8 +11,10 @@ from assistive_teleop.errors import ConfigError
 from assistive_teleop.experts import ScriptedExpert, run_expert_episode
 from assistive_teleop.experts.nut_round import NutRoundExpert
 from assistive_teleop.experts.pick_place import PickPlaceExpert
+from assistive_teleop.experts.stack import StackExpert
 from assistive_teleop.sim.nut_round import NutRoundTask
 from assistive_teleop.sim.pick_place import PickPlaceTask
+from assistive_teleop.sim.stack import BLUE_HALF, ORANGE_HALF, StackTask
 
 CASES = [("pick_place", "Panda"), ("pick_place", "Sawyer"), ("nut_round", "Panda")]
 
@@ -129,6 +131,38 @@ def test_pick_place_expert_grasps_again_after_a_drop() -> None:
         assert np.linalg.norm(task.ee_pose()[:3] - task.object_pose()[:3]) > 0.08
         for _ in range(600):
             task.step(expert.act(task))
+            if task.success():
+                break
+        assert task.success()
+    finally:
+        task.close()
+
+
+def test_stack_expert_taking_over_a_stacked_block_lets_go_and_withdraws() -> None:
+    """A person who takes over once the block sits on its target releases it (if held) and withdraws; it does
+    not pick the block up and place it again (which is what a re-plan from scratch did, and what fine-tuning
+    on such take-overs taught the model: results/cpu/continual_v6/)."""
+    task = StackTask(seed=0)
+    try:
+        task.reset(24)
+        first = StackExpert(rng=24)
+        first.reset(task)
+        assert [s.name for s in first.segments][:2] == ["approach", "descend"]
+        _run_until(task, first, "release", 600)  # lowered onto the orange block, still held
+        blue, orange = task.entity_poses()[:2]
+        while blue[2] - orange[2] > BLUE_HALF + ORANGE_HALF + 0.008:  # its last few millimetres down
+            task.step(first.act(task))
+            blue, orange = task.entity_poses()[:2]
+        assert task.gripper_state() > 0.35
+        held = StackExpert(rng=99)
+        held.reset(task)
+        assert [s.name for s in held.segments] == ["release", "retreat"]
+        _run_until(task, first, "retreat", 100)  # let go
+        after = StackExpert(rng=99)
+        after.reset(task)
+        assert [s.name for s in after.segments] == ["retreat"]
+        for _ in range(100):
+            task.step(after.act(task))
             if task.success():
                 break
         assert task.success()

@@ -17,6 +17,12 @@ def _holding(task: Task, obj: FloatArray) -> bool:
     return task.gripper_state() > 0.35 and float(np.linalg.norm(task.ee_pose()[:3] - obj[:3])) < 0.03
 
 
+def _stacked(blue: FloatArray, orange: FloatArray) -> bool:
+    """The blue block rests on the orange one: centred over its top and sitting on it (within 1 cm)."""
+    gap = blue[2] - BLUE_HALF - (orange[2] + ORANGE_HALF)
+    return float(np.linalg.norm(blue[:2] - orange[:2])) < ORANGE_HALF and abs(gap) < 0.01
+
+
 class StackExpert(ScriptedExpert):
     def plan(self, task: Task) -> list[Segment]:
         r = self.rng
@@ -78,4 +84,10 @@ class StackExpert(ScriptedExpert):
             Segment("release", on_orange, OPEN, speed=slow, dwell=float(r.uniform(0.3, 0.5)), timeout=0.5, track=False),
             Segment("retreat", retreat, OPEN, speed=slow, tol=0.02, timeout=1.0, track=False),
         ]
-        return place if _holding(task, blue(task)) else pick + place
+        holding = _holding(task, blue(task))
+        # Taking over with the block already stacked (the robot let go but its fingers still touch the block,
+        # so the task is not yet solved): a person lets go if need be and withdraws, rather than picking the
+        # block up again and placing it anew (results/cpu/continual_v6/).
+        if _stacked(blue(task), orange(task)):
+            return place[-2:] if holding else place[-1:]
+        return place if holding else pick + place
