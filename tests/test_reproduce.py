@@ -185,3 +185,13 @@ def test_shipping_copies_the_checkpoint_and_writes_its_card(tmp_path: Path, tiny
     assert out["checkpoint"] == str(dest) and "assistive-teleop eval x" in card and "| A. Block stacking |" in card
     assert not (dest / "stale.txt").exists() and not dest.with_name("stack.tmp").exists()
     Forecaster.load(dest)  # a complete checkpoint
+
+
+def test_the_average_row_says_when_a_mode_covers_fewer_tasks(tmp_path: Path) -> None:
+    episodes = [_ep("stack", "auto_pretrained", 7, True), _ep("drawer_open", "auto_pretrained", 7, False)]
+    episodes.append(_ep("stack", "auto_scratch", 7, True))
+    write_report(episodes, tmp_path, {})
+    average = (tmp_path / "table.md").read_text().splitlines()[-3]
+    assert average.startswith("| Average (2 of 7 tasks) |")
+    assert "| 0.50 (0.67) |" in average  # both tasks
+    assert "| 1.00 [1 tasks] (0.52) |" in average  # stack only: not an average over the table's tasks

@@ -186,6 +186,26 @@ def test_a_nudge_from_here_skips_the_detour_back_to_carrying_height(task):
     assert [s.name for s in other.segments][:3] == ["approach", "descend", "grasp"]
 
 
+def test_a_nudge_from_just_above_the_place_but_to_the_side_goes_straight_there(task):
+    """Held a centimetre above its place and a centimetre to the side (where the models stall before letting
+    go), the block is put down from there: the lowering's goal is not 'from above' the hand, but it is near."""
+    _expert_until(task, 15, "lower")
+
+    def lower_goal() -> np.ndarray:  # the same person (seed 16) plans the same way each time
+        return next(s for s in make_expert("stack", 16).plan(task) if s.name == "lower").goal(task)[:3]
+
+    hold = task.hold_action()
+    hold[:3] = lower_goal() + np.array([0.012, 0.0, 0.008])
+    hold[7] = 1.0
+    for _ in range(80):
+        task.step(hold)
+    d = task.ee_pose()[:3] - lower_goal()
+    assert np.linalg.norm(d[:2]) > d[2] and np.linalg.norm(d) < 0.025, d  # beside rather than above; near
+    other = make_expert("stack", 16)
+    other.reset(task, shortcut=True)
+    assert [s.name for s in other.segments] == ["lower", "release", "retreat"]
+
+
 def test_operator_takes_over_on_a_release_away_from_the_goal_and_not_on_one_over_it(task):
     op = _operator_watching_a_carry(task, seed=15)
     ee, blue, orange = task.ee_pose()[:3], task.entity_poses()[0][:3], task.entity_poses()[1][:3]

@@ -88,6 +88,7 @@ def table_markdown(summary: dict[str, Any], paper: bool = True) -> str:
     modes = [m for m in MODES if m != "assistive_ask" or m in summary["average"]]  # beyond the paper: if run
     head = ["Task", "Episodes"] + [f"Success: {m}" for m in modes] + [f"Manual time (s): {m}" for m in modes]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    n_tasks = len(summary["tasks"])
 
     def row(name: str, cells: dict[str, Any], paper_cells: dict[str, tuple[float, float]] | None) -> str:
         n = max((c.get("episodes", 0) for c in cells.values()), default=0)
@@ -95,6 +96,8 @@ def table_markdown(summary: dict[str, Any], paper: bool = True) -> str:
         for key, idx in (("success_rate", 0), ("manual_time_s", 1)):
             for m in modes:
                 ours = _fmt(cells[m][key], 2 if idx == 0 else 1) if m in cells else "-"
+                if m in cells and cells[m].get("tasks", n_tasks) < n_tasks:  # an average over fewer tasks
+                    ours += f" [{cells[m]['tasks']} tasks]"
                 if paper and paper_cells and m in paper_cells:
                     ours += f" ({_fmt(paper_cells[m][idx], 2 if idx == 0 else 1)})"
                 out.append(ours)
@@ -108,7 +111,6 @@ def table_markdown(summary: dict[str, Any], paper: bool = True) -> str:
         "auto_pretrained": (0.671, 0.0),
         "assistive": (0.961, 5.5),
     }
-    n_tasks = len(summary["tasks"])
     label = "Average" if n_tasks >= len(TASK_LETTERS) else f"Average ({n_tasks} of {len(TASK_LETTERS)} tasks)"
     lines.append(row(label, summary["average"], avg_paper))
     if paper:

@@ -33,6 +33,8 @@ CLOSED_ON_NOTHING = 0.95
 # motion, and over how long each pushes the hand off its path.
 SLIP_RATE = 0.5
 SLIP_S = 0.4
+# A nudge's plan (``ScriptedExpert.shortcut``) goes straight to a waypoint the hand is within this of (m).
+NEAR_GOAL = 0.025
 
 
 @dataclass
@@ -133,8 +135,9 @@ class ScriptedExpert(ABC):
         Among the leading segments with the same gripper command, skip to the last one, k, whose goal the hand
         is already closer to than the waypoint before it (goal k-1) is, and which it sees from above (its
         horizontal offset no larger than its height above the goal, so the straight way there comes down on
-        it rather than sweeping sideways through it). Taking over with the block held a few centimetres above
-        its place, the plan lowers it there instead of lifting it back to carrying height first. It reads each
+        it rather than sweeping sideways through it) or is within ``NEAR_GOAL`` of. Taking over with the block
+        held a few centimetres above its place, the plan lowers it there instead of lifting it back to carrying
+        height first; held a centimetre above it and a centimetre to the side, it moves it there directly. It reads each
         leading goal once, so a goal with a correction integral (itch scratching's) takes one step of it early.
         """
         if len(segments) < 2:
@@ -146,8 +149,9 @@ class ScriptedExpert(ABC):
                 break
             goal, before = segments[k].goal(task)[:3], segments[k - 1].goal(task)[:3]
             d = ee - goal
+            dist = float(np.linalg.norm(d))
             from_above = float(np.linalg.norm(d[:2])) <= float(d[2])
-            if from_above and float(np.linalg.norm(d)) < float(np.linalg.norm(before - goal)):
+            if (from_above or dist < NEAR_GOAL) and dist < float(np.linalg.norm(before - goal)):
                 first = k
         return segments[first:]
 
