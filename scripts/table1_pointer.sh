@@ -21,9 +21,11 @@ if [ "${1:-}" = "--table" ]; then
   exec .venv/bin/python - "$R" <<'PY'
 import sys
 from pathlib import Path
+from assistive_teleop.eval.harness import MODES
 from assistive_teleop.eval.report import read_episodes, write_report
 root = Path(sys.argv[1])
-episodes = [e for p in sorted(root.glob("eval/*/*/episodes.csv")) for e in read_episodes(p)]
+# Only eval/<task>/<mode>/: a directory set aside beside them (an older run) is not mixed in.
+episodes = [e for p in sorted(root.glob("eval/*/*/episodes.csv")) if p.parent.name in MODES for e in read_episodes(p)]
 meta = {"checkpoint": str(root / "finetuned"), "seeds": [2000000, 2000056],
         "command": "bash scripts/table1_pointer.sh TASK ... && bash scripts/table1_pointer.sh --table"}
 write_report(episodes, Path("results/cpu/table1_pointer"), meta)
