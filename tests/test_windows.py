@@ -157,6 +157,27 @@ def test_sampled_windows_carry_the_step_weights() -> None:
     np.testing.assert_array_equal(b.gripper_loss_weight, b.loss_weight)  # the factor is 1 by default
 
 
+def test_stop_at_ignored_cuts_each_window_future_at_its_first_step_of_weight_zero() -> None:
+    ep = _assisted(2)  # robot for the first half, then a person; the 20 steps before the take-over weigh 0
+    n = len(ep)
+    cfg = StepWeights(human=2.0, pre_intervention_s=1.0, stop_at_ignored=True)
+    sampler = WindowSampler([ep, synthetic_episode(3)], n + 10, (1, n - 1), RES, NTOK, cfg)
+    # Forecast point before the ignored stretch: the robot's steps up to it count, the person's after it not.
+    early = sampler.make(np.array([0]), np.array([0]), np.array([3]))
+    np.testing.assert_array_equal(early.loss_weight[0, 3 : n // 2 - 20], 1.0)
+    assert np.all(early.loss_weight[0, n // 2 - 20 :] == 0)
+    # Forecast point inside it: nothing counts. At the take-over: the person's steps count.
+    inside = sampler.make(np.array([0]), np.array([0]), np.array([n // 2 - 10]))
+    assert np.all(inside.loss_weight == 0)
+    at = sampler.make(np.array([0]), np.array([0]), np.array([n // 2]))
+    np.testing.assert_array_equal(at.loss_weight[0, n // 2 : n], 2.0)
+    # A demonstration (every step weight 1) is unaffected; so is everything with the switch off.
+    demo = sampler.make(np.array([1]), np.array([0]), np.array([3]))
+    np.testing.assert_array_equal(demo.loss_weight, demo.loss_mask.astype(np.float32))
+    off = WindowSampler([ep], n + 10, (1, n - 1), RES, NTOK, StepWeights(human=2.0, pre_intervention_s=1.0))
+    assert off.make(np.array([0]), np.array([0]), np.array([3])).loss_weight[0, n // 2 : n].min() == 2.0
+
+
 def test_collected_gripper_factor_scales_the_gripper_weight_of_assisted_steps_only() -> None:
     demo = synthetic_episode(3)
     assisted = _assisted(4)

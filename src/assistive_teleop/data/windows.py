@@ -58,6 +58,12 @@ class StepWeights:
     default. ``collected_gripper`` further multiplies the gripper losses (state and command BCE) on every
     step of an assisted episode, to learn the collected paths without their gripper timing. Pure
     demonstrations are unaffected.
+
+    ``stop_at_ignored``: a window's future counts only up to its first real step of weight 0. What follows a
+    step that is not learned from (the behaviour the person stepped in to stop) happened because of it, and a
+    forecast made before it should not learn it: without this, a window whose past ends before a stall learns
+    the person's correction at the far end of the stall, i.e. that the hand is still where it stalled seconds
+    later (results/cpu/continual_v6/).
     """
 
     human: float = 2.0
@@ -65,6 +71,7 @@ class StepWeights:
     robot: float = 1.0
     collected_gripper: float = 1.0
     control_hz: float = 20.0
+    stop_at_ignored: bool = False
 
     def __post_init__(self) -> None:
         if min(self.human, self.robot, self.pre_intervention_s, self.collected_gripper) < 0 or self.control_hz <= 0:
@@ -216,6 +223,7 @@ class WindowSampler:
         factor = 1.0 if weights is None else weights.collected_gripper
         self._gripper_factor = np.where(collected, factor, 1.0).astype(np.float32)
         self._actor = np.concatenate([ep.action_mode != spec.ActionMode.ROBOT for ep in usable]).astype(np.int64)
+        self.stop_at_ignored = weights is not None and weights.stop_at_ignored
 
     @property
     def num_episodes(self) -> int:
@@ -266,6 +274,11 @@ class WindowSampler:
         state[~valid] = 0.0
         action[~valid] = 0.0
         tokens = geometry.position_tokens(self._travel[idx], self.token_resolution, self.num_tokens)  # (B, T)
+        weight = np.where(valid, self._weight[idx], 0.0).astype(np.float32)  # (B, T)
+        if self.stop_at_ignored:  # the future counts up to its first real step of weight 0
+            ignored = valid & (t >= past[:, None]) & (weight == 0.0)  # (B, T)
+            first = np.where(ignored.any(1), ignored.argmax(1), T)  # (B,)
+            weight[t >= first[:, None]] = 0.0
         return WindowBatch(
             state=state.astype(np.float32),
             action=action.astype(np.float32),
@@ -277,7 +290,7 @@ class WindowSampler:
             reference=ref,
             past_len=past.astype(np.int64),
             start=(start - pad).astype(np.int64),
-            weight=np.where(valid, self._weight[idx], 0.0).astype(np.float32),
+            weight=weight,
             gripper_factor=self._gripper_factor[idx],
             actor=np.where(valid, self._actor[idx], 1),
         )

@@ -43,6 +43,9 @@ class _SharedOptions:
     collected_gripper_weight: float = 1.0
     """Extra factor on the gripper losses of every assisted-episode step (0: learn their paths, not their
     gripper timing)."""
+    stop_at_ignored: bool = False
+    """Count a training window's future only up to its first step of weight 0 (the robot's behaviour before a
+    take-over): what follows it is not learned from a past that ends before it (data.windows.StepWeights)."""
     condition_on_actor: bool = False
     """Tell the model who acts at each future step (robot or expert) and forecast the expert (beyond the
     paper, for learning from assisted episodes; a model without the embedding gains it, zero-initialised)."""
@@ -205,6 +208,7 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
         pre_intervention_s=cmd.pre_intervention_s,
         robot=cmd.robot_weight,
         collected_gripper=cmd.collected_gripper_weight,
+        stop_at_ignored=cmd.stop_at_ignored,
     )
     preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor, pad_start=cmd.pad_start)
     if cmd.past_range is not None:
