@@ -147,6 +147,20 @@ def test_a_gripper_mask_weighs_only_the_gripper_terms() -> None:
     assert torch.allclose(half["gripper"], 0.5 * same["gripper"])
 
 
+def test_an_action_factor_weighs_only_the_action_terms() -> None:
+    b = _batch()
+    pred_s, pred_a = _near_misses(b, seed=2)
+    m = b["loss_mask"].float()
+    args = (b["state"], b["action"], b["loss_mask"], b["object_mask"], b["extents"], LossConfig())
+    _, plain = forecast_loss(pred_s, pred_a, *args)
+    _, none = forecast_loss(pred_s, pred_a, *args, action_factor=torch.zeros_like(m))
+    _, half = forecast_loss(pred_s, pred_a, *args, gripper_mask=0.5 * m, action_factor=torch.full_like(m, 0.5))
+    for k in ("ee", "objects", "gripper"):
+        assert torch.allclose(none[k], plain[k])
+    assert plain["target"] > 0 and plain["cmd"] > 0 and none["target"] == 0 and none["cmd"] == 0
+    assert torch.allclose(half["target"], 0.5 * plain["target"]) and torch.allclose(half["cmd"], 0.25 * plain["cmd"])
+
+
 def test_a_float_mask_weighs_steps_and_zero_weight_steps_do_not_count() -> None:
     b = _batch()
     pred_s, pred_a = _near_misses(b, seed=0)

@@ -189,6 +189,11 @@ def test_collected_gripper_factor_scales_the_gripper_weight_of_assisted_steps_on
     assert b.loss_weight[1].max() == 2.0  # the pose losses keep the step weights
     with pytest.raises(ConfigError):
         StepWeights(collected_gripper=-0.5)
+    learn_states = WindowSampler([demo, assisted], 300, (1, 5), RES, NTOK, StepWeights(collected_action=0.0))
+    f = learn_states.make(np.array([0, 1]), np.array([0, 0]), np.array([3, 3])).action_factor
+    assert np.all(f[0] == 1.0) and np.all(f[1] == 0.0)  # the demonstration's actions count, the assisted not
+    with pytest.raises(ConfigError):
+        StepWeights(collected_action=-1.0)
 
 
 def test_windows_say_who_acted_robot_zero_expert_one() -> None:

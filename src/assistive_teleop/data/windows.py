@@ -59,6 +59,10 @@ class StepWeights:
     step of an assisted episode, to learn the collected paths without their gripper timing. Pure
     demonstrations are unaffected.
 
+    ``collected_action`` likewise multiplies the two action losses (target pose, gripper command) on every
+    step of an assisted episode: 0 learns where the collected episodes went (their states) but not the
+    actions the robot was commanded there.
+
     ``stop_at_ignored``: a window's future counts only up to its first real step of weight 0. What follows a
     step that is not learned from (the behaviour the person stepped in to stop) happened because of it, and a
     forecast made before it should not learn it: without this, a window whose past ends before a stall learns
@@ -72,9 +76,11 @@ class StepWeights:
     collected_gripper: float = 1.0
     control_hz: float = 20.0
     stop_at_ignored: bool = False
+    collected_action: float = 1.0
 
     def __post_init__(self) -> None:
-        if min(self.human, self.robot, self.pre_intervention_s, self.collected_gripper) < 0 or self.control_hz <= 0:
+        low = min(self.human, self.robot, self.pre_intervention_s, self.collected_gripper, self.collected_action)
+        if low < 0 or self.control_hz <= 0:
             raise ConfigError(f"StepWeights must be non-negative (control_hz positive), got {self}")
 
 
@@ -134,6 +140,7 @@ class WindowBatch:
     start: NDArray[np.int64]  # (B,) the episode step of each window's first step (< 0 in a padded wait)
     weight: NDArray[np.float32]  # (B, T) per-step loss weight (StepWeights), 0 on padding
     gripper_factor: NDArray[np.float32]  # (B, T) extra factor on the gripper losses (StepWeights.collected_gripper)
+    action_factor: NDArray[np.float32]  # (B, T) extra factor on the action losses (StepWeights.collected_action)
     actor: NDArray[np.int64]  # (B, T) who acted: 0 the robot, 1 the expert (demonstration or intervention)
 
     @property
@@ -222,6 +229,8 @@ class WindowSampler:
         collected = np.concatenate([ep.action_mode != spec.ActionMode.DEMO for ep in usable])
         factor = 1.0 if weights is None else weights.collected_gripper
         self._gripper_factor = np.where(collected, factor, 1.0).astype(np.float32)
+        self._action_factor = np.where(collected, 1.0 if weights is None else weights.collected_action, 1.0)
+        self._action_factor = self._action_factor.astype(np.float32)
         self._actor = np.concatenate([ep.action_mode != spec.ActionMode.ROBOT for ep in usable]).astype(np.int64)
         self.stop_at_ignored = weights is not None and weights.stop_at_ignored
 
@@ -292,6 +301,7 @@ class WindowSampler:
             start=(start - pad).astype(np.int64),
             weight=weight,
             gripper_factor=self._gripper_factor[idx],
+            action_factor=self._action_factor[idx],
             actor=np.where(valid, self._actor[idx], 1),
         )
 

@@ -71,6 +71,7 @@ def forecast_loss(
     extents: torch.Tensor,
     cfg: LossConfig,
     gripper_mask: torch.Tensor | None = None,
+    action_factor: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """L = L_ee + L_target + sum_i L_obj_i + λ (BCE_gripper + BCE_cmd), each averaged over the masked real steps.
 
@@ -82,6 +83,7 @@ def forecast_loss(
         extents: (B, NUM_SLOTS, 3) object box sizes (full side lengths, metres).
         gripper_mask: (B, T) what the two gripper terms sum with instead of ``loss_mask`` (still divided by the
             sum of ``loss_mask``); None: ``loss_mask``.
+        action_factor: (B, T) an extra factor on the two action terms (target pose, gripper command); None: 1.
 
     Returns the scalar loss and its detached terms (``ee``, ``target``, ``objects``, ``gripper``, ``cmd``).
     """
@@ -106,8 +108,11 @@ def forecast_loss(
     ).squeeze(-1)  # (B, T)
 
     gm = m if gripper_mask is None else gripper_mask.float()
-    terms = {k: (v * m).sum() / n for k, v in {"ee": ee, "target": target, "objects": obj}.items()}
-    terms |= {k: (v * gm).sum() / n for k, v in {"gripper": grip, "cmd": cmd}.items()}
+    af = torch.ones_like(m) if action_factor is None else action_factor.float()
+    terms = {k: (v * m).sum() / n for k, v in {"ee": ee, "objects": obj}.items()}
+    terms["target"] = (target * m * af).sum() / n
+    terms["gripper"] = (grip * gm).sum() / n
+    terms["cmd"] = (cmd * gm * af).sum() / n
     loss = terms["ee"] + terms["target"] + cfg.gripper_weight * (terms["gripper"] + terms["cmd"])
     if cfg.object_loss:
         loss = loss + terms["objects"]

@@ -43,6 +43,9 @@ class _SharedOptions:
     collected_gripper_weight: float = 1.0
     """Extra factor on the gripper losses of every assisted-episode step (0: learn their paths, not their
     gripper timing)."""
+    collected_action_weight: float = 1.0
+    """Extra factor on the action losses (target pose, gripper command) of every assisted-episode step (0: learn
+    where the collected episodes went, not the actions the robot was commanded there)."""
     stop_at_ignored: bool = False
     """Count a training window's future only up to its first step of weight 0 (the robot's behaviour before a
     take-over): what follows it is not learned from a past that ends before it (data.windows.StepWeights)."""
@@ -209,6 +212,7 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
         robot=cmd.robot_weight,
         collected_gripper=cmd.collected_gripper_weight,
         stop_at_ignored=cmd.stop_at_ignored,
+        collected_action=cmd.collected_action_weight,
     )
     preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor, pad_start=cmd.pad_start)
     if cmd.past_range is not None:

@@ -78,6 +78,7 @@ def batch_to_torch(b: WindowBatch, device: torch.device) -> dict[str, torch.Tens
         "observed": torch.from_numpy(b.observed).to(device),  # (B, T)
         "loss_mask": torch.from_numpy(b.loss_weight).to(device),  # (B, T) float: mask x step weight
         "gripper_mask": torch.from_numpy(b.gripper_loss_weight).to(device),  # (B, T) x collected-gripper factor
+        "action_factor": torch.from_numpy(b.action_factor).to(device),  # (B, T) collected-action factor
         "object_mask": torch.from_numpy(b.object_mask).to(device),  # (B, T, J)
         "extents": torch.from_numpy(b.extents).to(device),  # (B, J, 3)
         "actor": torch.from_numpy(b.actor).to(device),  # (B, T) 0 robot, 1 expert
@@ -119,6 +120,7 @@ def _loss(
         t["extents"],
         preset.loss,
         t["gripper_mask"],
+        t["action_factor"],
     )
     return loss, terms, pred_s
 
