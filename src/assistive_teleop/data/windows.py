@@ -227,10 +227,9 @@ class WindowSampler:
             ]
         )
         collected = np.concatenate([ep.action_mode != spec.ActionMode.DEMO for ep in usable])
-        factor = 1.0 if weights is None else weights.collected_gripper
-        self._gripper_factor = np.where(collected, factor, 1.0).astype(np.float32)
-        self._action_factor = np.where(collected, 1.0 if weights is None else weights.collected_action, 1.0)
-        self._action_factor = self._action_factor.astype(np.float32)
+        gripper, action = (1.0, 1.0) if weights is None else (weights.collected_gripper, weights.collected_action)
+        self._gripper_factor = np.where(collected, gripper, 1.0).astype(np.float32)
+        self._action_factor = np.where(collected, action, 1.0).astype(np.float32)
         self._actor = np.concatenate([ep.action_mode != spec.ActionMode.ROBOT for ep in usable]).astype(np.int64)
         self.stop_at_ignored = weights is not None and weights.stop_at_ignored
 
