@@ -1,4 +1,4 @@
-"""Scripted experts of tasks P and B: progress, mid-episode take-over, full episodes, human-like variety."""
+"""Scripted experts: progress, mid-episode take-over (P, B, A, C), full episodes, human-like variety."""
 
 from __future__ import annotations
 
@@ -163,6 +163,33 @@ def test_stack_expert_taking_over_a_stacked_block_lets_go_and_withdraws() -> Non
         assert [s.name for s in after.segments] == ["retreat"]
         for _ in range(100):
             task.step(after.act(task))
+            if task.success():
+                break
+        assert task.success()
+    finally:
+        task.close()
+
+
+def test_kit_expert_taking_over_a_seated_hexagon_lets_go_and_withdraws() -> None:
+    """Taken over with the hexagon seated in its slot but still held, the kit expert opens and withdraws; it
+    does not lift the hexagon out and insert it again (the stack expert's fault, results/cpu/continual_v6/)."""
+    from assistive_teleop.experts.kit_hexagon import KitHexagonExpert
+    from assistive_teleop.sim.kit_hexagon import KitHexagonTask, hexagon_in_slot
+
+    task = KitHexagonTask(seed=0)
+    try:
+        task.reset(21)
+        first = KitHexagonExpert(rng=21)
+        first.reset(task)
+        assert first.segments[0].name == "approach"
+        _run_until(task, first, "release", 900)  # inserted, still held
+        assert task.hexagon_grasped() and hexagon_in_slot(task.hexagon_pose(), task.slot_pose())
+        assert not task.success()
+        held = KitHexagonExpert(rng=99)
+        held.reset(task)
+        assert [s.name for s in held.segments] == ["release", "retreat"]
+        for _ in range(100):
+            task.step(held.act(task))
             if task.success():
                 break
         assert task.success()

@@ -11,7 +11,7 @@ from assistive_teleop import geometry as geo
 from assistive_teleop.experts.base import CLOSE, OPEN, ExpertStyle, ScriptedExpert, Segment, down_grasp_quat
 from assistive_teleop.experts.carry import hand_goal_for_object
 from assistive_teleop.sim.base import FloatArray, Task
-from assistive_teleop.sim.kit_hexagon import BOARD_THICKNESS, HEX_HEIGHT, KitHexagonTask
+from assistive_teleop.sim.kit_hexagon import BOARD_THICKNESS, HEX_HEIGHT, KitHexagonTask, hexagon_in_slot
 
 __all__ = ["KitHexagonExpert"]
 
@@ -93,4 +93,11 @@ class KitHexagonExpert(ScriptedExpert):
             Segment("release", seated, OPEN, speed=0.03, dwell=float(r.uniform(0.3, 0.5)), timeout=0.5, track=False),
             Segment("retreat", retreat, OPEN, speed=slow, tol=0.02, timeout=1.0, track=False),
         ]
-        return place if _kit(task).hexagon_grasped() else pick + place
+        kit = _kit(task)
+        grasped = kit.hexagon_grasped()
+        # Taking over with the hexagon already seated but still held (success needs the gripper to let go): a
+        # person opens and withdraws; re-planning from "lift" would pull it out of the slot and insert it again
+        # (the stack expert's fault of results/cpu/continual_v6/).
+        if grasped and hexagon_in_slot(kit.hexagon_pose(), kit.slot_pose()):
+            return place[-2:]
+        return place if grasped else pick + place
