@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -190,6 +191,53 @@ def test_kit_expert_taking_over_a_seated_hexagon_lets_go_and_withdraws() -> None
         assert [s.name for s in held.segments] == ["release", "retreat"]
         for _ in range(100):
             task.step(held.act(task))
+            if task.success():
+                break
+        assert task.success()
+    finally:
+        task.close()
+
+
+# Two simulator states from the shipped stack model's own assisted episodes (runs of
+# `collect --assist-checkpoint checkpoints/cpu/stack`, scene seeds 216 and 217, where the simulated operator took
+# over): restored with Task.set_sim_state after reset(seed).
+_TAKEOVER_STATES = Path(__file__).parent / "data" / "stack_takeover_states.npz"
+
+
+def test_stack_expert_taking_over_a_block_held_across_its_corner_keeps_holding_it() -> None:
+    """The model sometimes grasps the block at the wrong yaw, across a corner: the gripper reads ~0.3, not the
+    ~0.5 of a square grasp. A take-over there must carry on (lift / carry / place), not open the gripper to
+    pick the block anew, which dropped it from 20 cm (results/cpu/continual_v7/)."""
+    task = StackTask(seed=0)
+    try:
+        task.reset(216)
+        task.set_sim_state(np.load(_TAKEOVER_STATES)["carried_across_corner"])
+        assert 0.25 < task.gripper_state() < 0.35  # held, across the corner
+        blue0 = task.entity_poses()[0]
+        assert blue0[2] > 0.95  # carried high above the table
+        expert = StackExpert(rng=5)
+        expert.reset(task)
+        assert expert.segments[0].name == "lift"
+        for _ in range(20):
+            action = expert.act(task)
+            assert action[7] == 1.0  # never opens while carrying
+            task.step(action)
+        assert task.entity_poses()[0][2] > 0.9  # still in the hand
+    finally:
+        task.close()
+
+
+def test_stack_expert_taking_over_a_block_held_just_above_its_place_lowers_it() -> None:
+    """Held 1.3 cm above its place (the robot hovering, its fingers opening): lower, release, withdraw."""
+    task = StackTask(seed=0)
+    try:
+        task.reset(217)
+        task.set_sim_state(np.load(_TAKEOVER_STATES)["opening_just_above"])
+        expert = StackExpert(rng=5)
+        expert.reset(task)
+        assert [s.name for s in expert.segments] == ["lower", "release", "retreat"]
+        for _ in range(150):
+            task.step(expert.act(task))
             if task.success():
                 break
         assert task.success()

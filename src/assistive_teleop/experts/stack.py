@@ -13,14 +13,31 @@ __all__ = ["StackExpert"]
 
 
 def _holding(task: Task, obj: FloatArray) -> bool:
-    """The block sits between closed fingers."""
-    return task.gripper_state() > 0.35 and float(np.linalg.norm(task.ee_pose()[:3] - obj[:3])) < 0.03
+    """The block sits between closed fingers.
+
+    Held square, the gripper reads ~0.5; held across a corner (a grasp at the wrong yaw, as the models make)
+    ~0.3; closed on nothing ~0.99, open ~0. At 0.35, the threshold this had before, a person who took over a
+    block carried across its corner opened the gripper and dropped it (results/cpu/continual_v7/).
+    """
+    g = task.gripper_state()
+    return 0.2 < g < 0.9 and float(np.linalg.norm(task.ee_pose()[:3] - obj[:3])) < 0.03
+
+
+def _gap(blue: FloatArray, orange: FloatArray) -> tuple[float, float]:
+    """(horizontal offset, height of the blue block's bottom over the orange block's top), metres."""
+    return float(np.linalg.norm(blue[:2] - orange[:2])), float(blue[2] - BLUE_HALF - (orange[2] + ORANGE_HALF))
 
 
 def _stacked(blue: FloatArray, orange: FloatArray) -> bool:
     """The blue block rests on the orange one: centred over its top and sitting on it (within 1 cm)."""
-    gap = blue[2] - BLUE_HALF - (orange[2] + ORANGE_HALF)
-    return float(np.linalg.norm(blue[:2] - orange[:2])) < ORANGE_HALF and abs(gap) < 0.01
+    xy, gap = _gap(blue, orange)
+    return xy < ORANGE_HALF and abs(gap) < 0.01
+
+
+def _just_above(blue: FloatArray, orange: FloatArray) -> bool:
+    """The blue block is over the orange one's top, at most 3 cm above it: all that is left is to lower it."""
+    xy, gap = _gap(blue, orange)
+    return xy < ORANGE_HALF and -0.01 < gap < 0.03
 
 
 class StackExpert(ScriptedExpert):
@@ -90,4 +107,8 @@ class StackExpert(ScriptedExpert):
         # block up again and placing it anew (results/cpu/continual_v6/).
         if _stacked(blue(task), orange(task)):
             return place[-2:] if holding else place[-1:]
+        # Held just above its place (the robot hovering there): lower, release, withdraw; lifting it back to
+        # carrying height first is not what a person would do.
+        if holding and _just_above(blue(task), orange(task)):
+            return place[-3:]
         return place if holding else pick + place
