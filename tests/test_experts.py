@@ -45,6 +45,14 @@ def _run_until(task, expert: ScriptedExpert, phase: str, max_steps: int) -> int:
     raise AssertionError(f"expert never reached phase {phase!r} in {max_steps} steps (at {expert.phase!r})")
 
 
+def _run_to_success(task, expert: ScriptedExpert, max_steps: int) -> None:  # type: ignore[no-untyped-def]
+    for _ in range(max_steps):
+        task.step(expert.act(task))
+        if task.success():
+            return
+    raise AssertionError(f"the task was not solved in {max_steps} steps (expert at {expert.phase!r})")
+
+
 def test_expert_reaches_and_grasps(case) -> None:  # type: ignore[no-untyped-def]
     task, cls = case
     task.reset(21)
@@ -67,11 +75,7 @@ def test_take_over_mid_episode_plans_only_the_rest_and_succeeds(case) -> None:  
     second = cls(rng=99)  # another 'person' takes over from here
     second.reset(task)
     assert second.segments[0].name == "lift"  # already grasped: no approach, no re-grasp
-    for _ in range(600):
-        task.step(second.act(task))
-        if task.success():
-            break
-    assert task.success()
+    _run_to_success(task, second, 600)
 
 
 @pytest.mark.slow
@@ -130,11 +134,7 @@ def test_pick_place_expert_grasps_again_after_a_drop() -> None:
         for _ in range(10):  # open the hand: the object falls back into the source bin
             task.step(hold)
         assert np.linalg.norm(task.ee_pose()[:3] - task.object_pose()[:3]) > 0.08
-        for _ in range(600):
-            task.step(expert.act(task))
-            if task.success():
-                break
-        assert task.success()
+        _run_to_success(task, expert, 600)
     finally:
         task.close()
 
@@ -162,11 +162,7 @@ def test_stack_expert_taking_over_a_stacked_block_lets_go_and_withdraws() -> Non
         after = StackExpert(rng=99)
         after.reset(task)
         assert [s.name for s in after.segments] == ["retreat"]
-        for _ in range(100):
-            task.step(after.act(task))
-            if task.success():
-                break
-        assert task.success()
+        _run_to_success(task, after, 100)
     finally:
         task.close()
 
@@ -189,11 +185,7 @@ def test_kit_expert_taking_over_a_seated_hexagon_lets_go_and_withdraws() -> None
         held = KitHexagonExpert(rng=99)
         held.reset(task)
         assert [s.name for s in held.segments] == ["release", "retreat"]
-        for _ in range(100):
-            task.step(held.act(task))
-            if task.success():
-                break
-        assert task.success()
+        _run_to_success(task, held, 100)
     finally:
         task.close()
 
@@ -236,10 +228,6 @@ def test_stack_expert_taking_over_a_block_held_just_above_its_place_lowers_it() 
         expert = StackExpert(rng=5)
         expert.reset(task)
         assert [s.name for s in expert.segments] == ["lower", "release", "retreat"]
-        for _ in range(150):
-            task.step(expert.act(task))
-            if task.success():
-                break
-        assert task.success()
+        _run_to_success(task, expert, 150)
     finally:
         task.close()
