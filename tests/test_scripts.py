@@ -33,3 +33,11 @@ def test_object_gain_moves_the_object_in_the_world_and_nothing_else() -> None:
     untouched = np.ones(spec.STATE_DIM, bool)
     untouched[spec.object_slice(1).start : spec.object_slice(1).start + 3] = False
     assert np.array_equal(moved[:, untouched], states[:, untouched])
+
+
+def test_replan_drift_counts_moves_between_consecutive_forecasts_only() -> None:
+    flip_moves = _script("replan_drift").flip_moves
+    # (episode step of the forecast, predicted step of the next gripper flip or None)
+    events = [(1, 50), (11, 55), (21, 65), (31, None), (41, 70), (51, 70)]
+    assert flip_moves(events, 10) == [5, 10, 0]  # 21 -> 41 is not one re-plan apart: skipped
+    assert flip_moves([(1, None), (11, None)], 10) == []
