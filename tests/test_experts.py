@@ -231,3 +231,28 @@ def test_stack_expert_taking_over_a_block_held_just_above_its_place_lowers_it() 
         _run_to_success(task, expert, 150)
     finally:
         task.close()
+
+
+def test_kit_expert_taking_over_a_hexagon_jammed_in_the_open_hand_carries_it_instead_of_chasing_it() -> None:
+    """The model came down on the hexagon at the wrong yaw and jammed it, 8.1 cm across its corners, between
+    the open fingers: no grasp contact is reported, yet it rises with the hand. Planning "approach: above the
+    hexagon" from there made the hand climb after it to 1.8 m. The expert must carry it to the slot instead.
+    State recorded from the pointer kit model's rollout on Table 1 scene 2000041, step 111."""
+    from assistive_teleop.experts.kit_hexagon import KitHexagonExpert
+    from assistive_teleop.sim.kit_hexagon import KitHexagonTask
+
+    task = KitHexagonTask(seed=0)
+    try:
+        task.reset(2000041)
+        task.set_sim_state(np.load(Path(__file__).parent / "data" / "kit_takeover_states.npz")["jammed_in_open_hand"])
+        assert not task.hexagon_grasped() and task.gripper_state() < 0.05
+        expert = KitHexagonExpert(rng=5)
+        expert.reset(task)
+        assert expert.segments[0].name == "lift"
+        for _ in range(150):
+            task.step(expert.act(task))
+            assert task.ee_pose()[2] < 1.0  # never climbs after the hexagon
+        # carried over the slot, not left behind
+        assert np.linalg.norm(task.hexagon_pose()[:2] - task.slot_pose()[:2]) < 0.03
+    finally:
+        task.close()

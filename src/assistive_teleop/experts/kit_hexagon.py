@@ -23,6 +23,22 @@ def _kit(task: Task) -> KitHexagonTask:
     return task
 
 
+# Gripper reading of a real grasp: on two flats (7 cm) it reads 0.12; open, or jammed across two corners, < 0.04.
+HELD_GRIPPER = 0.07
+
+
+def _wedged(kit: KitHexagonTask) -> bool:
+    """The hexagon hangs in the open hand: off any surface and at the fingers, without a grasp contact.
+
+    It is 8.1 cm across its corners and the fingers open to 8 cm, so a hand that comes down on it at the wrong
+    yaw can jam it between the open fingers (the models do). Then it rises with the hand, and an expert that
+    planned "approach: above the hexagon" climbed after it without end, to 1.8 m (Table 1 scene 2000041).
+    """
+    h, ee = kit.hexagon_pose(), kit.ee_pose()
+    raised = h[2] > kit.slot_pose()[2] + 0.015
+    return bool(raised and np.linalg.norm(h[:3] - ee[:3]) < 0.05 and kit.gripper_state() < HELD_GRIPPER)
+
+
 class KitHexagonExpert(ScriptedExpert):
     def __init__(
         self, rng: np.random.Generator | int = 0, style: ExpertStyle | None = None, slips: float = 0.0
@@ -94,10 +110,11 @@ class KitHexagonExpert(ScriptedExpert):
             Segment("retreat", retreat, OPEN, speed=slow, tol=0.02, timeout=1.0, track=False),
         ]
         kit = _kit(task)
-        grasped = kit.hexagon_grasped()
-        # Taking over with the hexagon already seated but still held (success needs the gripper to let go): a
-        # person opens and withdraws; re-planning from "lift" would pull it out of the slot and insert it again
-        # (the stack expert's fault of results/cpu/continual_v6/).
-        if grasped and hexagon_in_slot(kit.hexagon_pose(), kit.slot_pose()):
-            return place[-2:]
-        return place if grasped else pick + place
+        # Jammed in the open hand, it goes where the hand goes: carry it to the slot as if held.
+        held = _wedged(kit) or (kit.hexagon_grasped() and kit.gripper_state() > HELD_GRIPPER)
+        # Taking over with the hexagon already seated: a person lets go if need be and withdraws; re-planning
+        # from "lift" would pull it out of the slot and insert it again (the stack expert's fault of
+        # results/cpu/continual_v6/).
+        if hexagon_in_slot(kit.hexagon_pose(), kit.slot_pose()):
+            return place[-2:] if held else place[-1:]
+        return place if held else pick + place
