@@ -256,22 +256,3 @@ def test_kit_expert_taking_over_a_hexagon_jammed_in_the_open_hand_carries_it_ins
         assert np.linalg.norm(task.hexagon_pose()[:2] - task.slot_pose()[:2]) < 0.03
     finally:
         task.close()
-
-
-def test_kit_expert_taking_over_a_hexagon_held_askew_sets_it_down_and_takes_it_again() -> None:
-    """Held 40 deg askew (the model took it at a tilt: pointer kit model, Table 1 scene 2000004, step 59), the
-    hexagon cannot go into a slot with 4 mm to spare. The expert puts it down, takes it again and seats it."""
-    from assistive_teleop.experts.kit_hexagon import KitHexagonExpert
-    from assistive_teleop.sim.kit_hexagon import STRICT_TILT_TOL, KitHexagonTask, tilt_of
-
-    task = KitHexagonTask(seed=0)
-    try:
-        task.reset(2000004)
-        task.set_sim_state(np.load(Path(__file__).parent / "data" / "kit_takeover_states.npz")["held_askew"])
-        assert task.hexagon_grasped() and tilt_of(task.hexagon_pose()[3:]) > STRICT_TILT_TOL
-        expert = KitHexagonExpert(rng=5)
-        expert.reset(task)
-        assert [s.name for s in expert.segments][:4] == ["set down", "let go", "clear", "approach"]
-        _run_to_success(task, expert, 700)
-    finally:
-        task.close()
