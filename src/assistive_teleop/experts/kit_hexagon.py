@@ -11,14 +11,7 @@ from assistive_teleop import geometry as geo
 from assistive_teleop.experts.base import CLOSE, OPEN, ExpertStyle, ScriptedExpert, Segment, down_grasp_quat
 from assistive_teleop.experts.carry import hand_goal_for_object
 from assistive_teleop.sim.base import FloatArray, Task
-from assistive_teleop.sim.kit_hexagon import (
-    BOARD_THICKNESS,
-    HEX_HEIGHT,
-    STRICT_TILT_TOL,
-    KitHexagonTask,
-    hexagon_in_slot,
-    tilt_of,
-)
+from assistive_teleop.sim.kit_hexagon import BOARD_THICKNESS, HEX_HEIGHT, KitHexagonTask, hexagon_in_slot
 
 __all__ = ["KitHexagonExpert"]
 
@@ -124,22 +117,4 @@ class KitHexagonExpert(ScriptedExpert):
         # results/cpu/continual_v6/).
         if hexagon_in_slot(kit.hexagon_pose(), kit.slot_pose()):
             return place[-2:] if held else place[-1:]
-        if held and tilt_of(kit.hexagon_pose()[3:]) > STRICT_TILT_TOL:
-            # Held askew (the model took it at a tilt, or knocked it): it cannot go into a slot with 4 mm to
-            # spare, and pushing it there times out. A person puts it down flat away from the slot and takes
-            # it again (Table 1 scenes: 7 of 10 sampled failures of task C ended with it held 7-24 deg askew).
-            def set_down(t: Task) -> FloatArray:
-                ee, h, s = t.ee_pose(), hexagon(t), slot(t)
-                away = h[:2] - s[:2]
-                dist = float(np.linalg.norm(away))
-                shift = np.zeros(2) if dist > 0.08 else (away / dist if dist > 1e-6 else np.array([0.0, -1.0])) * 0.1
-                xy = ee[:2] + shift
-                return np.concatenate([xy, [ee[2] + (s[2] + 0.015) - h[2]], ee[3:]])
-
-            settle = [
-                Segment("set down", set_down, CLOSE, speed=slow * 1.5, tol=0.01, timeout=1.5, track=False),
-                Segment("let go", set_down, OPEN, speed=slow, dwell=0.5, timeout=0.5, track=False),
-            ]
-            clear = Segment("clear", retreat, OPEN, speed=slow, tol=0.02, timeout=1.0, track=False)
-            return [*settle, clear, *pick, *place]
         return place if held else pick + place

@@ -24,12 +24,10 @@ __all__ = [
     "HEX_HEIGHT",
     "HEX_RADIUS",
     "SLOT_CENTER_XY",
-    "STRICT_TILT_TOL",
     "KitHexagonTask",
     "hexagon_in_slot",
     "hexagon_next_to_slot",
     "resolve_hexagon_symmetry",
-    "tilt_of",
 ]
 
 HEX_APOTHEM = 0.035  # m, half the width across flats
@@ -69,7 +67,7 @@ def resolve_hexagon_symmetry(hex_pose: FloatArray, reference_yaw: float) -> Floa
     return np.concatenate([hex_pose[:3], q_res])
 
 
-def tilt_of(q: FloatArray) -> float:
+def _tilt(q: FloatArray) -> float:
     """Angle (rad) between the body's z axis and world up."""
     z_axis = geo.quat_rotate(q, np.array([0.0, 0.0, 1.0]))
     return float(np.arccos(np.clip(z_axis[2], -1.0, 1.0)))
@@ -84,7 +82,7 @@ def hexagon_in_slot(hex_pose: FloatArray, slot_pose: FloatArray) -> bool:
         d_xy < STRICT_POS_TOL
         and d_yaw < STRICT_YAW_TOL
         and d_z < STRICT_Z_TOL
-        and tilt_of(hex_pose[3:]) < STRICT_TILT_TOL
+        and _tilt(hex_pose[3:]) < STRICT_TILT_TOL
     )
 
 
