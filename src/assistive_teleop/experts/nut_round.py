@@ -15,8 +15,24 @@ PEG_TOP_CLEARANCE = 0.05  # m the nut's centre rises above the peg's top before 
 RELEASE_Z = 0.86  # m, nut-centre height at release: under robosuite's success height (table + 5 cm = 0.87)
 
 
+LIFTED_Z = 0.85  # m, nut-centre height: above it the nut is off the table (it rests at 0.83)
+
+
 def _holding(task: NutRoundTask) -> bool:
-    return task.gripper_state() > 0.3 and float(np.linalg.norm(task.ee_pose()[:3] - task.handle_pose()[:3])) < 0.03
+    """The nut is in the closed hand: by its handle, or (as the models grasp it) anywhere on its ring, lifted.
+
+    The expert's own handle grasps read 0.39-0.61 and a hand closed on nothing 0.99. Before, only a grasp
+    within 3 cm of the handle with the gripper above 0.3 counted: a person who took over a nut the model held
+    by its ring (4 cm from the handle, reading 0.7) opened the hand to pick it anew and dropped it.
+    """
+    g = task.gripper_state()
+    if not 0.2 < g < 0.9:
+        return False
+    ee = task.ee_pose()[:3]
+    by_handle = float(np.linalg.norm(ee - task.handle_pose()[:3])) < 0.03
+    centre = task.nut_centre()[:3]
+    by_ring = centre[2] > LIFTED_Z and float(np.linalg.norm(ee - centre)) < 0.06
+    return by_handle or by_ring
 
 
 class NutRoundExpert(ScriptedExpert):
