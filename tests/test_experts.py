@@ -256,3 +256,25 @@ def test_kit_expert_taking_over_a_hexagon_jammed_in_the_open_hand_carries_it_ins
         assert np.linalg.norm(task.hexagon_pose()[:2] - task.slot_pose()[:2]) < 0.03
     finally:
         task.close()
+
+
+def test_nut_expert_taking_over_a_nut_held_by_its_ring_carries_it_on() -> None:
+    """The model sometimes grasps the nut by its ring, 4 cm from the handle (the gripper reads 0.7). Taken over
+    there, the expert carries it to the peg; it used to open the hand to grasp the handle anew, dropping the nut.
+    State recorded from the pointer nut model's rollout on Table 1 scene 2000005, step 235."""
+    task = NutRoundTask(seed=0)
+    try:
+        task.reset(2000005)
+        task.set_sim_state(np.load(Path(__file__).parent / "data" / "nut_takeover_states.npz")["held_by_ring"])
+        assert float(np.linalg.norm(task.ee_pose()[:3] - task.handle_pose()[:3])) > 0.03  # not at the handle
+        lifted = task.nut_centre()[2]
+        expert = NutRoundExpert(rng=5)
+        expert.reset(task)
+        assert expert.segments[0].name == "lift"
+        for _ in range(30):
+            action = expert.act(task)
+            assert action[7] == 1.0  # keeps hold of it
+            task.step(action)
+        assert task.nut_centre()[2] > lifted - 0.02  # still carried, not dropped
+    finally:
+        task.close()
