@@ -53,6 +53,16 @@ def _run_to_success(task, expert: ScriptedExpert, max_steps: int) -> None:  # ty
     raise AssertionError(f"the task was not solved in {max_steps} steps (expert at {expert.phase!r})")
 
 
+def _keeps_holding(task, expert: ScriptedExpert, steps: int) -> None:  # type: ignore[no-untyped-def]
+    """A fresh expert taking over an object held in the hand starts by lifting it and keeps the gripper closed."""
+    expert.reset(task)
+    assert expert.segments[0].name == "lift"
+    for _ in range(steps):
+        action = expert.act(task)
+        assert action[7] == 1.0  # never opens while carrying
+        task.step(action)
+
+
 def test_expert_reaches_and_grasps(case) -> None:  # type: ignore[no-untyped-def]
     task, cls = case
     task.reset(21)
@@ -207,13 +217,7 @@ def test_stack_expert_taking_over_a_block_held_across_its_corner_keeps_holding_i
         assert 0.25 < task.gripper_state() < 0.35  # held, across the corner
         blue0 = task.entity_poses()[0]
         assert blue0[2] > 0.95  # carried high above the table
-        expert = StackExpert(rng=5)
-        expert.reset(task)
-        assert expert.segments[0].name == "lift"
-        for _ in range(20):
-            action = expert.act(task)
-            assert action[7] == 1.0  # never opens while carrying
-            task.step(action)
+        _keeps_holding(task, StackExpert(rng=5), 20)
         assert task.entity_poses()[0][2] > 0.9  # still in the hand
     finally:
         task.close()
@@ -268,13 +272,7 @@ def test_nut_expert_taking_over_a_nut_held_by_its_ring_carries_it_on() -> None:
         task.set_sim_state(np.load(Path(__file__).parent / "data" / "nut_takeover_states.npz")["held_by_ring"])
         assert float(np.linalg.norm(task.ee_pose()[:3] - task.handle_pose()[:3])) > 0.03  # not at the handle
         lifted = task.nut_centre()[2]
-        expert = NutRoundExpert(rng=5)
-        expert.reset(task)
-        assert expert.segments[0].name == "lift"
-        for _ in range(30):
-            action = expert.act(task)
-            assert action[7] == 1.0  # keeps hold of it
-            task.step(action)
+        _keeps_holding(task, NutRoundExpert(rng=5), 30)
         assert task.nut_centre()[2] > lifted - 0.02  # still carried, not dropped
     finally:
         task.close()
