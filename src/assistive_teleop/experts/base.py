@@ -21,7 +21,16 @@ from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.sim.base import CONTROL_FREQ, Task
 
-__all__ = ["CLOSE", "CLOSED_ON_NOTHING", "OPEN", "ExpertStyle", "ScriptedExpert", "Segment", "down_grasp_quat"]
+__all__ = [
+    "CLOSE",
+    "CLOSED_ON_NOTHING",
+    "OPEN",
+    "ExpertStyle",
+    "ScriptedExpert",
+    "Segment",
+    "closed_on_something",
+    "down_grasp_quat",
+]
 
 FloatArray = NDArray[np.float64]
 DT = 1.0 / CONTROL_FREQ
@@ -29,6 +38,14 @@ OPEN, CLOSE = 0.0, 1.0
 # A gripper reading above this: the fingers closed on nothing (they read 0.97-0.99 then). Closed on the tasks'
 # objects the grip reads at most 0.91 (the bowl's rim), measured on training seeds 0-2 of every task.
 CLOSED_ON_NOTHING = 0.95
+
+
+def closed_on_something(task: Task, at_least: float = 0.2) -> bool:
+    """The fingers are closed on an object: the gripper reads between ``at_least`` and 0.9 (open ~0, closed on
+    nothing ~0.99). Held across a corner or by an odd part, objects read as little as 0.3 (stack, nut)."""
+    return at_least < task.gripper_state() < 0.9
+
+
 # Slips of the hand for recovery data (``ScriptedExpert(slips=...)``): how often per second of free-space
 # motion, and over how long each pushes the hand off its path.
 SLIP_RATE = 0.5

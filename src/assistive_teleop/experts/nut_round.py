@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from assistive_teleop import geometry as geo
-from assistive_teleop.experts.base import CLOSE, OPEN, ScriptedExpert, Segment, down_grasp_quat
+from assistive_teleop.experts.base import CLOSE, OPEN, ScriptedExpert, Segment, closed_on_something, down_grasp_quat
 from assistive_teleop.sim.base import FloatArray, Task
 from assistive_teleop.sim.nut_round import NutRoundTask
 
@@ -25,8 +25,7 @@ def _holding(task: NutRoundTask) -> bool:
     within 3 cm of the handle with the gripper above 0.3 counted: a person who took over a nut the model held
     by its ring (4 cm from the handle, reading 0.7) opened the hand to pick it anew and dropped it.
     """
-    g = task.gripper_state()
-    if not 0.2 < g < 0.9:
+    if not closed_on_something(task):
         return False
     ee = task.ee_pose()[:3]
     by_handle = float(np.linalg.norm(ee - task.handle_pose()[:3])) < 0.03

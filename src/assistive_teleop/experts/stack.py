@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from assistive_teleop import geometry as geo
-from assistive_teleop.experts.base import CLOSE, OPEN, ScriptedExpert, Segment, down_grasp_quat
+from assistive_teleop.experts.base import CLOSE, OPEN, ScriptedExpert, Segment, closed_on_something, down_grasp_quat
 from assistive_teleop.sim.base import FloatArray, Task
 from assistive_teleop.sim.stack import BLUE_HALF, ORANGE_HALF
 
@@ -19,8 +19,7 @@ def _holding(task: Task, obj: FloatArray) -> bool:
     ~0.3; closed on nothing ~0.99, open ~0. At 0.35, the threshold this had before, a person who took over a
     block carried across its corner opened the gripper and dropped it (results/cpu/continual_v7/).
     """
-    g = task.gripper_state()
-    return 0.2 < g < 0.9 and float(np.linalg.norm(task.ee_pose()[:3] - obj[:3])) < 0.03
+    return closed_on_something(task) and float(np.linalg.norm(task.ee_pose()[:3] - obj[:3])) < 0.03
 
 
 def _gap(blue: FloatArray, orange: FloatArray) -> tuple[float, float]:
@@ -101,14 +100,15 @@ class StackExpert(ScriptedExpert):
             Segment("release", on_orange, OPEN, speed=slow, dwell=float(r.uniform(0.3, 0.5)), timeout=0.5, track=False),
             Segment("retreat", retreat, OPEN, speed=slow, tol=0.02, timeout=1.0, track=False),
         ]
-        holding = _holding(task, blue(task))
+        b, o = blue(task), orange(task)
+        holding = _holding(task, b)
         # Taking over with the block already stacked (the robot let go but its fingers still touch the block,
         # so the task is not yet solved): a person lets go if need be and withdraws, rather than picking the
         # block up again and placing it anew (results/cpu/continual_v6/).
-        if _stacked(blue(task), orange(task)):
+        if _stacked(b, o):
             return place[-2:] if holding else place[-1:]
         # Held just above its place (the robot hovering there): lower, release, withdraw; lifting it back to
         # carrying height first is not what a person would do.
-        if holding and _just_above(blue(task), orange(task)):
+        if holding and _just_above(b, o):
             return place[-3:]
         return place if holding else pick + place
