@@ -12,7 +12,7 @@ import pytest
 from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.eval.command import EvalCommand, run_eval
-from assistive_teleop.eval.harness import training_seeds
+from assistive_teleop.eval.harness import Job, run_job, training_seeds
 from assistive_teleop.experts import ScriptedExpert, make_expert, run_expert_episode
 from assistive_teleop.forecast import Forecaster
 from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
@@ -285,6 +285,13 @@ def test_eval_writes_every_output_with_the_right_columns(tmp_path, tiny_checkpoi
     table = (out / "table.md").read_text()
     assert "A. Block stacking" in table and "Average" in table
     assert summary["average"]["manual"]["success_rate"] == 1.0
+
+
+def test_eval_executes_t_execute_actions_per_forecast(tiny_checkpoint):
+    r = run_job(Job("stack", "auto_pretrained", 7, str(tiny_checkpoint), t_execute=20))
+    # Step 0 holds (empty history), then one forward pass per 20 executed steps.
+    assert r.forward_passes == -(-(r.steps - 1) // 20)
+    assert r.forward_passes < run_job(Job("stack", "auto_pretrained", 7, str(tiny_checkpoint))).forward_passes
 
 
 def test_eval_refuses_seeds_the_checkpoint_trained_on(tmp_path, tiny_checkpoint):

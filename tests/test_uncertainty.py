@@ -176,7 +176,7 @@ def test_operator_answers_requests_by_taking_over(task, tiny_checkpoint):
 
 @pytest.mark.slow
 def test_eval_mode_assistive_ask_counts_requests(tiny_checkpoint):
-    r = run_job(Job("stack", "assistive_ask", 7, str(tiny_checkpoint), ask_threshold=1e-9), t_execute=5)
+    r = run_job(Job("stack", "assistive_ask", 7, str(tiny_checkpoint), ask_threshold=1e-9, t_execute=5))
     assert r.mode == "assistive_ask" and r.help_requests >= 1 and "robot asked for help" in r.reasons
     with pytest.raises(ConfigError, match=r"needs Job\.ask_threshold"):
         run_job(Job("stack", "assistive_ask", 7, str(tiny_checkpoint)))

@@ -31,13 +31,15 @@ class EvalCommand:
     workers: int = 2
     out: Path = Path("results/eval")
     allow_seed_overlap: bool = False
+    """Evaluate even on scenes the checkpoint trained on (for the paper's training-scene check only)."""
+    t_execute: int = 10
+    """Actions executed per forecast before the next forward pass (the paper: T_e = 10)."""
     gripper_check: float | None = None
     """Metres: execute a forecast's gripper change only where the scene is within this of what the forecast
     expected (forecast.rollout.ForecastController; beyond the paper). None: the paper's loop."""
     ask_threshold: float = 0.149
     """Mode assistive_ask: metres of forecast spread above which the robot asks for help (teleop.help.AskForHelp);
     the default is the 95th percentile of the ask score on stack training seeds (results/uncertainty/README.md)."""
-    """Evaluate even on scenes the checkpoint trained on (for the paper's training-scene check only)."""
 
 
 def _episodes_for(task: str, n: int) -> int:
@@ -74,7 +76,7 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
                 ckpts.setdefault(task, {})[mode] = str(path)
             ask = cmd.ask_threshold if mode == "assistive_ask" else None
             ckpt = None if path is None else str(path)
-            jobs += [Job(task, mode, s, ckpt, ask, cmd.gripper_check) for s in seeds]  # type: ignore[arg-type]
+            jobs += [Job(task, mode, s, ckpt, ask, cmd.gripper_check, cmd.t_execute) for s in seeds]  # type: ignore[arg-type]
     t0 = time.time()
     results = list(run_jobs(jobs, workers=cmd.workers))
     meta = {

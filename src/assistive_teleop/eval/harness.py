@@ -39,6 +39,7 @@ class Job:
     checkpoint: str | None  # None for manual
     ask_threshold: float | None = None  # m, mode assistive_ask only
     gripper_check: float | None = None  # m, ForecastController's gripper check (None: the paper's loop)
+    t_execute: int = 10  # actions executed per forecast (the paper: 10)
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,7 @@ def _forecaster(path: str, uncertainty: bool = False) -> Any:
     return Forecaster.load(path, uncertainty=uncertainty)
 
 
-def run_job(job: Job, t_execute: int = 10) -> EpisodeResult:
+def run_job(job: Job) -> EpisodeResult:
     """Run one evaluation episode."""
     from assistive_teleop.experts import make_expert, run_expert_episode
     from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
@@ -126,7 +127,7 @@ def run_job(job: Job, t_execute: int = 10) -> EpisodeResult:
     if asking and job.ask_threshold is None:
         raise ConfigError("mode assistive_ask needs Job.ask_threshold (metres of forecast spread)")
     forecaster = _forecaster(job.checkpoint, uncertainty=asking)
-    controller = ForecastController(forecaster, t_execute=t_execute, gripper_check=job.gripper_check)
+    controller = ForecastController(forecaster, t_execute=job.t_execute, gripper_check=job.gripper_check)
     if job.mode in ("auto_scratch", "auto_pretrained"):
         r = run_autonomous(task, controller, job.seed)
         return EpisodeResult(job.task, job.mode, job.seed, r.success, r.steps, 0.0, 0, r.forward_passes)
