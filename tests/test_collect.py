@@ -52,6 +52,8 @@ def test_refuses_a_store_of_another_task_and_bad_config(tmp_path: Path) -> None:
         CollectConfig(task="stack", episodes=1, seed=1, out=out, slips=-0.01)
     with pytest.raises(ConfigError, match="nudge-from-here"):
         CollectConfig(task="stack", episodes=1, seed=1, out=out, nudge_from_here=True)
+    with pytest.raises(ConfigError, match="t-execute"):
+        CollectConfig(task="stack", episodes=1, seed=1, out=out, t_execute=40)
 
 
 def test_slipping_expert_episodes_say_so_and_the_command_reproduces_them(tmp_path: Path) -> None:

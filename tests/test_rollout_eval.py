@@ -343,10 +343,11 @@ def test_collect_with_an_assist_checkpoint_stores_assisted_episodes(tmp_path, ti
 
     out = tmp_path / "assisted.hdf5"
     summary = collect(CollectConfig(task="stack", episodes=1, seed=60, out=out, assist_checkpoint=tiny_checkpoint,
-                                    nudge_from_here=True, progress=False))  # fmt: skip
+                                    nudge_from_here=True, t_execute=5, progress=False))  # fmt: skip
     assert summary["episodes"] == 1
     assert "--assist-checkpoint" in summary["command"] and "--nudge-from-here" in summary["command"]
+    assert "--t-execute 5" in summary["command"]
     with EpisodeStore.open(out) as st:
         ep = st.read(0)
-    assert ep.seed == 60 and ep.attrs.get("assisted")
+    assert ep.seed == 60 and ep.attrs.get("assisted") and ep.attrs["t_execute"] == 5
     assert spec.ActionMode.ROBOT in ep.action_mode and spec.ActionMode.HUMAN in ep.action_mode

@@ -56,6 +56,8 @@ class CollectConfig:
     nudge_from_here: bool = False
     """With --assist-checkpoint: the simulated operator nudges from where the hand is instead of re-planning
     from the first waypoint (``OperatorConfig.nudge_from_here``)."""
+    t_execute: int = 10
+    """With --assist-checkpoint: actions the robot executes per forecast (the paper: T_e = 10)."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1:
@@ -66,6 +68,10 @@ class CollectConfig:
             raise ConfigError(f"seed must be >= 0 (numpy seeds are non-negative), got {self.seed}")
         if self.nudge_from_here and self.assist_checkpoint is None:
             raise ConfigError("--nudge-from-here sets how the operator of --assist-checkpoint nudges; give both")
+        if self.t_execute != 10 and self.assist_checkpoint is None:
+            raise ConfigError("--t-execute sets how the forecaster of --assist-checkpoint runs; give both")
+        if self.t_execute < 1:
+            raise ConfigError(f"t_execute must be at least 1, got {self.t_execute}")
         if self.slips < 0:
             raise ConfigError(f"slips must be >= 0 (metres), got {self.slips}")
         if self.max_steps is not None and self.max_steps < 1:
@@ -89,6 +95,8 @@ class CollectConfig:
             args += ["--assist-checkpoint", str(self.assist_checkpoint)]
         if self.nudge_from_here:
             args.append("--nudge-from-here")
+        if self.t_execute != 10:
+            args += ["--t-execute", str(self.t_execute)]
         return shlex.join(args)
 
 
@@ -99,13 +107,19 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init_worker(
-    task: str, robot: str, first_seed: int, assist_checkpoint: str | None = None, nudge_from_here: bool = False
+    task: str,
+    robot: str,
+    first_seed: int,
+    assist_checkpoint: str | None = None,
+    nudge_from_here: bool = False,
+    t_execute: int = 10,
 ) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from assistive_teleop.sim import make_task
 
     _WORKER["task"] = make_task(task, first_seed, robot=robot)
     _WORKER["nudge_from_here"] = nudge_from_here
+    _WORKER["t_execute"] = t_execute
     if assist_checkpoint is not None:
         import torch
 
@@ -127,7 +141,9 @@ def _run_seed(args: tuple[int, int | None, float]) -> Any:
 
         config = OperatorConfig(nudge_from_here=_WORKER["nudge_from_here"])
         operator = SimulatedOperator(task, make_expert(task.name, seed), config)
-        episode = record_assisted_episode(task, ForecastController(_WORKER["forecaster"]), operator, seed)
+        controller = ForecastController(_WORKER["forecaster"], t_execute=_WORKER["t_execute"])
+        episode = record_assisted_episode(task, controller, operator, seed)
+        episode.attrs["t_execute"] = controller.t_execute  # how the robot's steps were produced
     else:
         episode = run_expert_episode(task, make_expert(task.name, seed, slips=slips), seed, max_steps=max_steps)
         if slips > 0:
@@ -142,7 +158,7 @@ def _episodes(cfg: CollectConfig, seeds: list[int]) -> Iterator[Any]:
         return
     jobs = [(s, cfg.max_steps, cfg.slips) for s in seeds]
     ckpt = None if cfg.assist_checkpoint is None else str(cfg.assist_checkpoint)
-    init_args = (cfg.task, cfg.robot, seeds[0], ckpt, cfg.nudge_from_here)
+    init_args = (cfg.task, cfg.robot, seeds[0], ckpt, cfg.nudge_from_here, cfg.t_execute)
     if cfg.workers == 1:
         _init_worker(*init_args)
         try:
