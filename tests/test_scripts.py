@@ -41,3 +41,31 @@ def test_replan_drift_counts_moves_between_consecutive_forecasts_only() -> None:
     events = [(1, 50), (11, 55), (21, 65), (31, None), (41, 70), (51, 70)]
     assert flip_moves(events, 10) == [5, 10, 0]  # 21 -> 41 is not one re-plan apart: skipped
     assert flip_moves([(1, None), (11, None)], 10) == []
+
+
+def test_merge_evals_recomputes_the_table_from_the_episode_rows_and_refuses_duplicates(tmp_path: Path) -> None:
+    import json
+
+    import pytest
+
+    from assistive_teleop.errors import ConfigError
+    from assistive_teleop.eval.harness import EpisodeResult
+    from assistive_teleop.eval.report import write_report
+
+    def ep(task: str, mode: str, seed: int, success: bool, manual: float) -> EpisodeResult:
+        return EpisodeResult(task, mode, seed, success, 100, manual, int(manual > 0), 10)
+
+    write_report([ep("stack", "assistive", 1, True, 2.0), ep("stack", "assistive", 2, False, 4.0)], tmp_path / "a", {})
+    write_report([ep("drawer_open", "assistive", 1, True, 0.0)], tmp_path / "b", {})
+    merge = _script("merge_evals").merge
+    summary = merge(tmp_path / "m", [tmp_path / "a", tmp_path / "b"], command="two lanes")
+    on_disk = json.loads((tmp_path / "m" / "results.json").read_text())
+    assert on_disk["command"] == "two lanes" and on_disk["seeds"] == [1, 2]
+    assert summary["tasks"]["stack"]["assistive"]["success_rate"] == 0.5
+    assert summary["tasks"]["stack"]["assistive"]["manual_time_s"] == 3.0
+    assert summary["tasks"]["drawer_open"]["assistive"]["episodes"] == 1
+    assert summary["average"]["assistive"]["success_rate"] == pytest.approx((0.5 + 1.0) / 2)  # over tasks
+    with pytest.raises(ConfigError, match="more than one directory"):
+        merge(tmp_path / "m2", [tmp_path / "a", tmp_path / "a"], command="twice")
+    with pytest.raises(ConfigError, match=r"no episodes\.csv"):
+        merge(tmp_path / "m3", [tmp_path], command="none")
