@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import random
@@ -313,3 +314,31 @@ def test_replaying_stored_sim_states_reproduces_state_vectors(tmp_path: Path) ->
     replayed = np.array([replay.set_sim_state(s) for s in stored.sim_states])
     assert np.abs(replayed - stored.state_vec).max() < 1e-9
     assert np.ptp(stored.state_vec[:, 2]) > 0.02  # the episode did move
+
+
+def test_crop_before_takeover_keeps_the_context_and_the_correction_and_drops_robot_only_episodes(tmp_path):
+    from assistive_teleop.data.episode import crop_before_takeover
+    from assistive_teleop.train.command import load_episodes
+
+    ep = make_episode(3, T=60)  # robot 0..19, human 20..29, robot 30..59
+    ep.attrs["success_step"] = 50
+    cut = crop_before_takeover(ep, context=8)
+    assert cut is not None and len(cut) == 48 and cut.attrs["cropped_from"] == 12 and cut.attrs["success_step"] == 38
+    np.testing.assert_array_equal(cut.state_vec, ep.state_vec[12:])
+    np.testing.assert_array_equal(cut.obs["robot0_eef_pos"], ep.obs["robot0_eef_pos"][12:])
+    assert np.flatnonzero(cut.action_mode == spec.ActionMode.HUMAN)[0] == 8
+    assert len(crop_before_takeover(ep, context=100)) == 60  # more context than there is: the whole episode
+    robot_only = dataclasses.replace(ep, action_mode=np.zeros(60, dtype=np.int8))
+    assert crop_before_takeover(robot_only, context=8) is None
+    demo = dataclasses.replace(ep, action_mode=np.full(60, spec.ActionMode.DEMO, dtype=np.int8))
+    assert crop_before_takeover(demo, context=8) is demo
+    with pytest.raises(DatasetError, match="takeover context"):
+        crop_before_takeover(ep, context=-1)
+    # Through the training loader: every assisted episode of the store, cut.
+    path = tmp_path / "assisted.hdf5"
+    with EpisodeStore.open(path, "a", env_args=ENV_ARGS) as st:
+        for i in range(4):
+            st.append(make_episode(i, T=60))
+    whole, _ = load_episodes((path,))
+    cut_train, _ = load_episodes((path,), takeover_context=8)
+    assert len(cut_train) == len(whole) > 0 and all(len(e) == 48 for e in cut_train)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from assistive_teleop import spec
 from assistive_teleop.errors import DatasetError
 
-__all__ = ["Episode"]
+__all__ = ["Episode", "crop_before_takeover"]
 
 
 @dataclass
@@ -74,3 +74,32 @@ class Episode:
         bad = set(np.unique(self.action_mode).tolist()) - {-1, 0, 1}
         if bad:
             raise DatasetError(f"episode of task {self.task!r}: action_mode values {sorted(bad)} not in -1, 0, 1")
+
+
+_PER_STEP = ("state_vec", "action_vec", "object_mask", "action_mode", "sim_states", "env_actions")
+
+
+def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
+    """An assisted episode cut to start ``context`` steps before its first take-over; None if it has none.
+
+    For learning from assisted episodes (``finetune --takeover-context``). A person's correction is then
+    learned ``context`` steps into its window instead of at the episode step where it happened, which in
+    assisted episodes is later than the demonstrations do the same thing: learned there, it taught the model
+    to act later and fail (stack: auto 0.60 -> 0.05; cut to 60 steps of context: 0.90;
+    results/cpu/continual_v9/). Episodes without a take-over, which hold only the robot's own timing, are
+    dropped. Demonstrations (no robot or human steps) are returned unchanged.
+    """
+    if context < 0:
+        raise DatasetError(f"takeover context must be >= 0 steps, got {context}")
+    mode = np.asarray(ep.action_mode)
+    if np.all(mode == spec.ActionMode.DEMO):
+        return ep
+    human = np.flatnonzero(mode == spec.ActionMode.HUMAN)
+    if len(human) == 0:
+        return None
+    k = max(0, int(human[0]) - context)
+    attrs = {**ep.attrs, "cropped_from": k}
+    if int(attrs.get("success_step", -1)) >= 0:
+        attrs["success_step"] = int(attrs["success_step"]) - k
+    arrays = {name: getattr(ep, name)[k:] for name in _PER_STEP}
+    return replace(ep, **arrays, obs={key: v[k:] for key, v in ep.obs.items()}, attrs=attrs)

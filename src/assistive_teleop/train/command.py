@@ -46,6 +46,9 @@ class _SharedOptions:
     collected_action_weight: float = 1.0
     """Extra factor on the action losses (target pose, gripper command) of every assisted-episode step (0: learn
     where the collected episodes went, not the actions the robot was commanded there)."""
+    takeover_context: int | None = None
+    """Cut each assisted episode to start this many steps before its first take-over and drop those without one
+    (beyond the paper; data.episode.crop_before_takeover). None: use assisted episodes whole."""
     stop_at_ignored: bool = False
     """Count a training window's future only up to its first step of weight 0 (the robot's behaviour before a
     take-over): what follows it is not learned from a past that ends before it (data.windows.StepWeights)."""
@@ -131,8 +134,10 @@ class FinetuneCommand(_SharedOptions):
     threads: int | None = None
 
 
-def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]]:
-    """(train, valid) episodes of all stores, through ``data.store.EpisodeStore``."""
+def load_episodes(paths: tuple[Path, ...], takeover_context: int | None = None) -> tuple[list[Episode], list[Episode]]:
+    """(train, valid) episodes of all stores, through ``data.store.EpisodeStore``; with ``takeover_context``,
+    assisted episodes cut to that many steps before their first take-over (``data.episode.crop_before_takeover``)."""
+    from assistive_teleop.data.episode import crop_before_takeover
     from assistive_teleop.data.store import EpisodeStore
 
     if not paths:
@@ -145,6 +150,9 @@ def load_episodes(paths: tuple[Path, ...]) -> tuple[list[Episode], list[Episode]
         with EpisodeStore.open(p) as store:
             train_eps += list(store.episodes("train"))
             valid_eps += list(store.episodes("valid"))
+    if takeover_context is not None:
+        train_eps = [e for e in (crop_before_takeover(e, takeover_context) for e in train_eps) if e is not None]
+        valid_eps = [e for e in (crop_before_takeover(e, takeover_context) for e in valid_eps) if e is not None]
     return train_eps, valid_eps
 
 
@@ -244,7 +252,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
     preset = preset_for(cmd)
     if cmd.threads is not None:
         torch.set_num_threads(cmd.threads)
-    train_eps, valid_eps = load_episodes(cmd.data)
+    train_eps, valid_eps = load_episodes(cmd.data, cmd.takeover_context)
     record = {
         "command": _command_line(cmd, "finetune" if isinstance(cmd, FinetuneCommand) else "train"),
         "argv": sys.argv,
