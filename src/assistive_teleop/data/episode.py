@@ -85,7 +85,7 @@ def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     For learning from assisted episodes (``finetune --takeover-context``). A person's correction is then
     learned ``context`` steps into its window instead of at the episode step where it happened, which in
     assisted episodes is later than the demonstrations do the same thing: learned there, it taught the model
-    to act later and fail (stack: auto 0.60 -> 0.05; cut to 60 steps of context: 0.90;
+    to act later and fail (stack: auto 0.60 -> 0.05; cut to 60 steps of context: 0.80;
     results/cpu/continual_v9/). Episodes without a take-over, which hold only the robot's own timing, are
     dropped. Demonstrations (no robot or human steps) are returned unchanged.
     """
