@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 
 __all__ = ["CollectConfig", "collect"]
@@ -56,7 +57,7 @@ class CollectConfig:
     nudge_from_here: bool = False
     """With --assist-checkpoint: the simulated operator nudges from where the hand is instead of re-planning
     from the first waypoint (``OperatorConfig.nudge_from_here``)."""
-    t_execute: int = 10
+    t_execute: int = spec.T_EXECUTE
     """With --assist-checkpoint: actions the robot executes per forecast (the paper: T_e = 10)."""
 
     def __post_init__(self) -> None:
@@ -68,7 +69,7 @@ class CollectConfig:
             raise ConfigError(f"seed must be >= 0 (numpy seeds are non-negative), got {self.seed}")
         if self.nudge_from_here and self.assist_checkpoint is None:
             raise ConfigError("--nudge-from-here sets how the operator of --assist-checkpoint nudges; give both")
-        if self.t_execute != 10 and self.assist_checkpoint is None:
+        if self.t_execute != spec.T_EXECUTE and self.assist_checkpoint is None:
             raise ConfigError("--t-execute sets how the forecaster of --assist-checkpoint runs; give both")
         if self.t_execute < 1:
             raise ConfigError(f"t_execute must be at least 1, got {self.t_execute}")
@@ -95,7 +96,7 @@ class CollectConfig:
             args += ["--assist-checkpoint", str(self.assist_checkpoint)]
         if self.nudge_from_here:
             args.append("--nudge-from-here")
-        if self.t_execute != 10:
+        if self.t_execute != spec.T_EXECUTE:
             args += ["--t-execute", str(self.t_execute)]
         return shlex.join(args)
 
@@ -112,7 +113,7 @@ def _init_worker(
     first_seed: int,
     assist_checkpoint: str | None = None,
     nudge_from_here: bool = False,
-    t_execute: int = 10,
+    t_execute: int = spec.T_EXECUTE,
 ) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from assistive_teleop.sim import make_task

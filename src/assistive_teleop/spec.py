@@ -62,6 +62,10 @@ OBJECT_QUAT_REF = (0.7071067811865476, 0.7071067811865476, 0.0, 0.0)
 # positional token and the end-effector corner loss. About the size of the Panda's hand.
 EE_BOX_EXTENTS = (0.1, 0.1, 0.1)
 
+# The paper's rollout (§4.2): forecast actions executed per forward pass before the next forecast (T_e). The
+# default of every loop that runs a forecaster; `--t-execute` changes it (results/cpu/t_execute/).
+T_EXECUTE = 10
+
 
 class ActionMode:
     """Who produced a step's action, as Sirius records it (`action_mode` in the episode store)."""

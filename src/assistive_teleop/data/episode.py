@@ -13,6 +13,9 @@ from assistive_teleop.errors import DatasetError
 
 __all__ = ["Episode", "crop_before_takeover"]
 
+# Every field with one row per step (``Episode.steps_from`` slices them all).
+_PER_STEP = ("state_vec", "action_vec", "object_mask", "action_mode", "sim_states", "env_actions")
+
 
 @dataclass
 class Episode:
@@ -46,6 +49,11 @@ class Episode:
     def duration_s(self) -> float:
         return len(self) / 20.0
 
+    def steps_from(self, start: int) -> Episode:
+        """The same episode from step ``start`` on: every per-step array (and ``obs``) sliced, attrs copied."""
+        arrays = {name: getattr(self, name)[start:] for name in _PER_STEP}
+        return replace(self, **arrays, obs={key: v[start:] for key, v in self.obs.items()}, attrs=dict(self.attrs))
+
     @property
     def human_steps(self) -> int:
         """Steps under human control: all of a manual demo, the interventions of an assisted one."""
@@ -76,9 +84,6 @@ class Episode:
             raise DatasetError(f"episode of task {self.task!r}: action_mode values {sorted(bad)} not in -1, 0, 1")
 
 
-_PER_STEP = ("state_vec", "action_vec", "object_mask", "action_mode", "sim_states", "env_actions")
-
-
 def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     """An assisted episode cut to start ``context`` steps before its first take-over; None if it has none.
 
@@ -101,5 +106,6 @@ def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     attrs = {**ep.attrs, "cropped_from": k}
     if int(attrs.get("success_step", -1)) >= 0:
         attrs["success_step"] = int(attrs["success_step"]) - k
-    arrays = {name: getattr(ep, name)[k:] for name in _PER_STEP}
-    return replace(ep, **arrays, obs={key: v[k:] for key, v in ep.obs.items()}, attrs=attrs)
+    cut = ep.steps_from(k)
+    cut.attrs = attrs
+    return cut

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 
 __all__ = ["EvalCommand", "run_eval"]
@@ -32,7 +33,7 @@ class EvalCommand:
     out: Path = Path("results/eval")
     allow_seed_overlap: bool = False
     """Evaluate even on scenes the checkpoint trained on (for the paper's training-scene check only)."""
-    t_execute: int = 10
+    t_execute: int = spec.T_EXECUTE
     """Actions executed per forecast before the next forward pass (the paper: T_e = 10)."""
     gripper_check: float | None = None
     """Metres: execute a forecast's gripper change only where the scene is within this of what the forecast

@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+from assistive_teleop import spec
 from assistive_teleop.errors import CheckpointError, ConfigError
 
 __all__ = ["MODES", "EpisodeResult", "Job", "checkpoint_for", "run_jobs", "training_seeds"]
@@ -39,7 +40,7 @@ class Job:
     checkpoint: str | None  # None for manual
     ask_threshold: float | None = None  # m, mode assistive_ask only
     gripper_check: float | None = None  # m, ForecastController's gripper check (None: the paper's loop)
-    t_execute: int = 10  # actions executed per forecast (the paper: 10)
+    t_execute: int = spec.T_EXECUTE  # actions executed per forecast
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,9 @@ class ForecastController:
     the block is 3 mm away when the hand is still 28 mm short of it.
     """
 
-    def __init__(self, forecaster: Forecaster, t_execute: int = 10, gripper_check: float | None = None) -> None:
+    def __init__(
+        self, forecaster: Forecaster, t_execute: int = spec.T_EXECUTE, gripper_check: float | None = None
+    ) -> None:
         if not 1 <= t_execute <= forecaster.future_steps:
             raise ConfigError(f"t_execute must be in 1..T_f={forecaster.future_steps}, got {t_execute}")
         if gripper_check is not None and not gripper_check > 0:

@@ -178,7 +178,7 @@ def default_checkpoint(task: str | None = None) -> Path:
 
 def load_forecast_policy(
     checkpoint: str | os.PathLike[str] | None,
-    t_execute: int = 10,
+    t_execute: int = spec.T_EXECUTE,
     task: str | None = None,
     uncertainty: bool = False,
 ) -> RobotPolicy:

@@ -150,10 +150,13 @@ def load_episodes(paths: tuple[Path, ...], takeover_context: int | None = None) 
         with EpisodeStore.open(p) as store:
             train_eps += list(store.episodes("train"))
             valid_eps += list(store.episodes("valid"))
-    if takeover_context is not None:
-        train_eps = [e for e in (crop_before_takeover(e, takeover_context) for e in train_eps) if e is not None]
-        valid_eps = [e for e in (crop_before_takeover(e, takeover_context) for e in valid_eps) if e is not None]
-    return train_eps, valid_eps
+    if takeover_context is None:
+        return train_eps, valid_eps
+
+    def cut(eps: list[Episode]) -> list[Episode]:
+        return [c for c in (crop_before_takeover(e, takeover_context) for e in eps) if c is not None]
+
+    return cut(train_eps), cut(valid_eps)
 
 
 def _seeds_by_task(episodes: list[Episode]) -> dict[str, list[int]]:

@@ -22,6 +22,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError, TeleopInputError
 from assistive_teleop.teleop.devices import SpaceMouseInput, gizmo_pose, open_spacemouse
 from assistive_teleop.teleop.session import ControlLoop, Mode, SessionView, TeleopSession
@@ -50,7 +51,7 @@ class AppConfig:
     """Who drives in robot mode: the forecaster (the paper's system) or the scripted expert (no checkpoint)."""
     seed: int = 0
     """Scene of the first episode; each next scene is seed + 1."""
-    t_execute: int = 10
+    t_execute: int = spec.T_EXECUTE
     """Forecast actions executed per forward pass (T_e, paper §4.2)."""
     uncertainty: bool = False
     """Estimate how sure the forecast is and draw it as a tube around the blue path (one batched forward pass)."""
