@@ -9,12 +9,14 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 from safetensors.torch import load_file, save_file
 
+from assistive_teleop import spec
 from assistive_teleop.errors import CheckpointError, ConfigError
 from assistive_teleop.model import ForecastTransformer, Normalizer
 from assistive_teleop.train.checkpoint import load_checkpoint, save_checkpoint
@@ -289,24 +291,42 @@ def test_schedules_decay_warm_up_and_fine_tuning_rates() -> None:
         finetune_preset(CPU, lr=0.0)
 
 
-def test_finetune_collected_continues_on_new_episodes_and_the_models_own_data(
+def test_finetune_collected_learns_the_corrections_cut_before_the_takeover(
     tmp_path: Path, tiny_checkpoint: Path
 ) -> None:
     from assistive_teleop.cli import main
     from assistive_teleop.data.store import EpisodeStore
-    from assistive_teleop.train.command import finetune_collected
+    from assistive_teleop.train.command import COLLECTED_TAKEOVER_CONTEXT, finetune_collected
 
-    demos, collected = tmp_path / "demos.hdf5", tmp_path / "collected.hdf5"
-    for path, seed in ((demos, 1), (collected, 2)):
+    demos, collected, robot_only = tmp_path / "demos.hdf5", tmp_path / "collected.hdf5", tmp_path / "robot.hdf5"
+    with EpisodeStore.open(demos, "a") as st:
+        for ep in synthetic_episodes(3, seed=1):
+            st.append(ep)
+    assisted = synthetic_episodes(4, seed=2)
+    for i, ep in enumerate(assisted):
+        ep.action_mode = np.zeros(len(ep), dtype=np.int8)  # the robot drove ...
+        if i % 2 == 0:
+            ep.action_mode[COLLECTED_TAKEOVER_CONTEXT + 5 :] = spec.ActionMode.HUMAN  # ... and the person took over
+    for path, eps in ((collected, assisted), (robot_only, assisted[1::2])):
         with EpisodeStore.open(path, "a") as st:
-            for ep in synthetic_episodes(3, seed=seed):
+            for ep in eps:
                 st.append(ep)
     main(["train", "--preset", "cpu", "--data", str(demos), "--out", str(tmp_path / "run"), "--steps", "1"])
     best = finetune_collected(tmp_path / "run" / "best", collected, minutes=0.03, out=tmp_path / "ft")
     rec = json.loads((best / "config.json").read_text())["training"]
     assert [d["path"] for d in rec["data"]] == [str(collected), str(demos)]
     assert rec["init"] == str(tmp_path / "run" / "best") and rec["preset"] == "cpu-finetune"
-    assert "--window-anchor forecast --past-range 120 120" in rec["command"]  # windows placed as in a rollout
+    assert f"--takeover-context {COLLECTED_TAKEOVER_CONTEXT}" in rec["command"]
+    assert "--robot-weight 0.0" in rec["command"]
+    # The episodes without a take-over are not trained on; the corrected ones and the demos are.
+    demo_seeds = {int(e.seed) for e in synthetic_episodes(3, seed=1)}
+    corrected_seeds = {int(e.seed) for e in assisted[::2]}
+    assert set(rec["data_seeds"]["synthetic"]) == demo_seeds | corrected_seeds
+    # Nothing corrected, nothing learned: the model stays, and no run directory appears.
+    assert finetune_collected(tmp_path / "run" / "best", robot_only, minutes=0.03, out=tmp_path / "ft2") == (
+        tmp_path / "run" / "best"
+    )
+    assert not (tmp_path / "ft2").exists()
     with pytest.raises(ConfigError, match="preset 'tiny'"):
         finetune_collected(tiny_checkpoint, collected, minutes=0.03, out=tmp_path / "no")
 

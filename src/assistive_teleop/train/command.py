@@ -287,17 +287,34 @@ def run_finetune(cmd: FinetuneCommand) -> TrainResult:
     return _run(cmd)
 
 
-def finetune_collected(checkpoint: Path, collected: Path, minutes: float, out: Path | None = None) -> Path:
-    """Continual learning between app sessions: fine-tune ``checkpoint`` on the episodes in ``collected``.
+COLLECTED_TAKEOVER_CONTEXT = 60
+"""Steps of robot control kept before the first take-over of each collected episode when the app fine-tunes
+between sessions (``finetune_collected``): 3 s at 20 Hz (results/cpu/continual_v9/, continual_v10/)."""
 
-    The model's own training data join in where those files exist here (so it does not forget them). The
-    run uses the checkpoint's preset, a warm-up of 100 steps and ``minutes`` of training; returns the new
-    checkpoint (``<out>/best``; ``out`` defaults to ``<collected>_finetuned_<time>`` beside the store).
+
+def finetune_collected(
+    checkpoint: Path, collected: Path, minutes: float, out: Path | None = None, seed: int = 0
+) -> Path:
+    """Continual learning between app sessions: fine-tune ``checkpoint`` on the person's corrections in ``collected``.
+
+    Each assisted episode is cut to start ``COLLECTED_TAKEOVER_CONTEXT`` steps before its first take-over,
+    episodes without one are dropped, and only the person's steps are learned (robot steps weigh 0). Learned
+    whole with default weights, the same episodes taught the model the corrections' late times and collapsed it
+    (stack: 0.60 -> 0.05; results/cpu/continual_v8/). Of the recipes compared from one start model with three
+    training seeds each (results/cpu/continual_v10/), this one kept assistive success highest (0.87, against 0.74
+    for whole episodes in rollout-shaped windows), but no recipe beat as much fine-tuning on the demonstrations
+    alone. The model's own training data join in where those files exist here (so it does not forget them). The
+    run uses the checkpoint's preset and ``minutes`` of training; returns the new checkpoint (``<out>/best``;
+    ``out`` defaults to ``<collected>_finetuned_<time>`` beside the store), or ``checkpoint`` itself when the
+    collected episodes hold no take-over to learn from. ``seed``: the training seed (batches, dropout).
     """
     import json
     import time
 
-    from assistive_teleop.train.presets import get_preset
+    import numpy as np
+
+    from assistive_teleop import spec
+    from assistive_teleop.data.store import EpisodeStore
 
     meta = json.loads((checkpoint / "config.json").read_text())
     training = meta.get("training", {})
@@ -306,6 +323,11 @@ def finetune_collected(checkpoint: Path, collected: Path, minutes: float, out: P
         raise ConfigError(
             f"{checkpoint} was trained with preset {preset!r}; fine-tuning continues a 'cpu' or 'paper' model only"
         )
+    with EpisodeStore.open(collected) as store:
+        corrected = sum(int(np.any(ep.action_mode == spec.ActionMode.HUMAN)) for ep in store.episodes())
+    if corrected == 0:
+        print(f"no take-over in {collected}: nothing to learn, {checkpoint} stays the model", flush=True)
+        return checkpoint
     data = [collected]
     for d in training.get("data", []):
         p = Path(d.get("path", ""))
@@ -313,13 +335,15 @@ def finetune_collected(checkpoint: Path, collected: Path, minutes: float, out: P
             data.append(p)
     if out is None:
         out = collected.with_name(f"{collected.stem}_finetuned_{time.strftime('%Y%m%d-%H%M%S')}")
-    print(f"fine-tuning {checkpoint} on {', '.join(map(str, data))} for {minutes} min -> {out}", flush=True)
-    # Forecast-anchored windows: assisted episodes run longer than the demos, and start-anchored windows of
-    # them collapsed autonomous success (stack: 0.02 against 0.26 anchored; results/cpu/continual/README.md).
-    past = get_preset(preset).rollout_past
+    print(
+        f"fine-tuning {checkpoint} on the {corrected} corrected episodes of {collected}"
+        f"{''.join(', ' + str(p) for p in data[1:])} for {minutes} min -> {out}",
+        flush=True,
+    )
     cmd = FinetuneCommand(
         init=checkpoint, data=tuple(data), out=out, preset=preset,  # type: ignore[arg-type]
-        time_budget_min=minutes, warmup_steps=100, window_anchor="forecast", past_range=(past, past),
+        time_budget_min=minutes, warmup_steps=0, takeover_context=COLLECTED_TAKEOVER_CONTEXT, robot_weight=0.0,
+        seed=seed,
     )  # fmt: skip
     run_finetune(cmd)
     return out / "best"
