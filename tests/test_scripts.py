@@ -69,3 +69,25 @@ def test_merge_evals_recomputes_the_table_from_the_episode_rows_and_refuses_dupl
         merge(tmp_path / "m2", [tmp_path / "a", tmp_path / "a"], command="twice")
     with pytest.raises(ConfigError, match=r"no episodes\.csv"):
         merge(tmp_path / "m3", [tmp_path], command="none")
+
+
+def test_operator_flags_tells_a_flag_in_the_executed_part_from_one_beyond_the_replan() -> None:
+    from assistive_teleop.forecast.forecaster import Forecast
+
+    flags_of = _script("operator_flags").flags_of
+
+    def forecast(close_at: int | None) -> Forecast:
+        actions = np.zeros((150, spec.ACTION_DIM))
+        if close_at is not None:
+            actions[close_at:, 7] = 1.0
+        return Forecast(
+            states=np.zeros((150, spec.STATE_DIM)), actions=actions, gripper_prob=np.zeros(150),
+            command_prob=np.zeros(150), start_step=0, past_steps=10, latency_s=0.0,
+        )  # fmt: skip
+
+    def judge(f: Forecast, k: int) -> str | None:  # flags any close still ahead in what it is shown
+        return "closes" if np.any(f.actions[k:, 7] > 0.5) else None
+
+    assert flags_of(forecast(None), 5, 40, judge) is None
+    assert flags_of(forecast(20), 5, 40, judge) == ("closes", True)
+    assert flags_of(forecast(50), 5, 40, judge) == ("closes", False)  # only beyond the next re-plan at 40
