@@ -21,13 +21,13 @@ import numpy as np
 import torch
 
 from assistive_teleop.data.store import EpisodeStore
+from assistive_teleop.eval.harness import eval_operator
 from assistive_teleop.eval.uncertainty import spread_vs_error
-from assistive_teleop.experts import make_expert
 from assistive_teleop.forecast import Forecaster
 from assistive_teleop.forecast.rollout import ForecastController
 from assistive_teleop.sim import make_task
 from assistive_teleop.teleop.help import AskForHelp
-from assistive_teleop.teleop.operator import SimulatedOperator, run_assisted
+from assistive_teleop.teleop.operator import run_assisted
 
 
 class _LoggingController(ForecastController):
@@ -66,7 +66,7 @@ def main() -> None:
     t0 = time.time()
     for seed in range(*args.seeds):
         ctl = _LoggingController(fc, t_execute=10, rule=rule)
-        op = SimulatedOperator(task, make_expert(args.task, 10_000_000 + seed))
+        op = eval_operator(task, args.task, seed)
         r = run_assisted(task, ctl, op, seed)
         scores += ctl.scores
         eps.append({"seed": seed, "success": r.success, "manual_time_s": r.manual_time_s, "forecasts": len(ctl.scores)})

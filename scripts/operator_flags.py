@@ -35,14 +35,12 @@ def flags_of(
 
 def watch(task_name: str, checkpoint: str, seed: int, t_execute: int) -> dict[str, Any]:
     """One autonomous episode with the operator watching; its flags, the first one, and the outcome."""
-    from assistive_teleop.eval.harness import _forecaster, _task
-    from assistive_teleop.experts import make_expert
+    from assistive_teleop.eval.harness import _forecaster, _task, eval_operator
     from assistive_teleop.forecast.rollout import ForecastController
-    from assistive_teleop.teleop.operator import SimulatedOperator
 
     task = _task(task_name)
     controller = ForecastController(_forecaster(checkpoint), t_execute=t_execute)
-    operator = SimulatedOperator(task, make_expert(task_name, 10_000_000 + seed))  # eval's operator stream
+    operator = eval_operator(task, task_name, seed)
     state = task.reset(seed)
     controller.reset()
     operator.reset()

@@ -91,9 +91,8 @@ def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     learned ``context`` steps into its window instead of at the episode step where it happened, which in
     assisted episodes is later than the demonstrations do the same thing: learned there, it taught the model
     to act later and fail (stack: auto 0.60 -> 0.05; cut to 60 steps of context: 0.80;
-    results/cpu/continual_v9/). From another start model the cut gained no more than training on the demos alone,
-    and its windows that start at the cut pair a short history with a mid-task scene, which made the first
-    forecasts worse (results/cpu/continual_v10/). Episodes without a take-over, which hold only the robot's own
+    results/cpu/continual_v9/). From another start model the cut gained no more than training on the demos alone
+    (results/cpu/continual_v10/). Episodes without a take-over, which hold only the robot's own
     timing, are dropped. Demonstrations (no robot or human steps) are returned unchanged.
     """
     if context < 0:

@@ -26,7 +26,7 @@ from typing import Any, Literal
 from assistive_teleop import spec
 from assistive_teleop.errors import CheckpointError, ConfigError
 
-__all__ = ["MODES", "EpisodeResult", "Job", "checkpoint_for", "run_jobs", "training_seeds"]
+__all__ = ["MODES", "EpisodeResult", "Job", "checkpoint_for", "eval_operator", "run_jobs", "training_seeds"]
 
 Mode = Literal["manual", "auto_scratch", "auto_pretrained", "assistive", "assistive_ask"]
 MODES: tuple[Mode, ...] = ("manual", "auto_scratch", "auto_pretrained", "assistive", "assistive_ask")
@@ -112,11 +112,20 @@ def _forecaster(path: str, uncertainty: bool = False) -> Any:
     return Forecaster.load(path, uncertainty=uncertainty)
 
 
+def eval_operator(task: Any, task_name: str, seed: int) -> Any:
+    """The simulated operator of evaluation scene ``seed``; its expert's style comes from a seed stream
+    (10_000_000 + seed) disjoint from the expert demonstrations'."""
+    from assistive_teleop.experts import make_expert
+    from assistive_teleop.teleop.operator import SimulatedOperator
+
+    return SimulatedOperator(task, make_expert(task_name, 10_000_000 + seed))
+
+
 def run_job(job: Job) -> EpisodeResult:
     """Run one evaluation episode."""
     from assistive_teleop.experts import make_expert, run_expert_episode
     from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
-    from assistive_teleop.teleop.operator import SimulatedOperator, run_assisted
+    from assistive_teleop.teleop.operator import run_assisted
 
     task = _task(job.task)
     if job.mode == "manual":
@@ -132,8 +141,7 @@ def run_job(job: Job) -> EpisodeResult:
     if job.mode in ("auto_scratch", "auto_pretrained"):
         r = run_autonomous(task, controller, job.seed)
         return EpisodeResult(job.task, job.mode, job.seed, r.success, r.steps, 0.0, 0, r.forward_passes)
-    # The operator's own style comes from a seed stream disjoint from the expert demonstrations'.
-    operator = SimulatedOperator(task, make_expert(job.task, 10_000_000 + job.seed))
+    operator = eval_operator(task, job.task, job.seed)
     if asking:
         from assistive_teleop.teleop.help import AskForHelp
 

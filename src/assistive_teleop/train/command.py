@@ -311,9 +311,6 @@ def finetune_collected(
     import json
     import time
 
-    import numpy as np
-
-    from assistive_teleop import spec
     from assistive_teleop.data.store import EpisodeStore
 
     meta = json.loads((checkpoint / "config.json").read_text())
@@ -324,7 +321,7 @@ def finetune_collected(
             f"{checkpoint} was trained with preset {preset!r}; fine-tuning continues a 'cpu' or 'paper' model only"
         )
     with EpisodeStore.open(collected) as store:
-        corrected = sum(int(np.any(ep.action_mode == spec.ActionMode.HUMAN)) for ep in store.episodes())
+        corrected = store.summary()["intervention_steps"]  # from the store's index: no arrays are read
     if corrected == 0:
         print(f"no take-over in {collected}: nothing to learn, {checkpoint} stays the model", flush=True)
         return checkpoint
@@ -336,7 +333,7 @@ def finetune_collected(
     if out is None:
         out = collected.with_name(f"{collected.stem}_finetuned_{time.strftime('%Y%m%d-%H%M%S')}")
     print(
-        f"fine-tuning {checkpoint} on the {corrected} corrected episodes of {collected}"
+        f"fine-tuning {checkpoint} on the {corrected} steps the person drove in {collected}"
         f"{''.join(', ' + str(p) for p in data[1:])} for {minutes} min -> {out}",
         flush=True,
     )
