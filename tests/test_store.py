@@ -316,6 +316,28 @@ def test_replaying_stored_sim_states_reproduces_state_vectors(tmp_path: Path) ->
     assert np.ptp(stored.state_vec[:, 2]) > 0.02  # the episode did move
 
 
+def test_a_cut_episode_keeps_the_position_tokens_of_the_full_episode():
+    """The cut's windows count travel from the episode's first step, not from the cut."""
+    from assistive_teleop.data.episode import crop_before_takeover
+    from assistive_teleop.data.windows import WindowSampler
+
+    ep = make_episode(3, T=60)  # first take-over at step 20
+    cut = crop_before_takeover(ep, context=8)  # starts at step 12
+    assert cut is not None and cut.attrs["travel_start"] > 0.0
+    kw = dict(window=40, past_range=(1, 30), token_resolution=0.01, num_tokens=100_000)
+    one = np.zeros(1, dtype=np.int64)
+    full = WindowSampler([ep], **kw).make(one, one + 12, one + 5)
+    part = WindowSampler([cut], **kw).make(one, one, one + 5)
+    np.testing.assert_array_equal(part.tokens, full.tokens)
+    assert part.tokens[0, 0] > 0  # counted from the cut, the first token would be 0
+    twice = crop_before_takeover(dataclasses.replace(cut, action_mode=ep.action_mode[12:].copy()), context=4)
+    assert twice is not None and twice.attrs["cropped_from"] == 4
+    np.testing.assert_array_equal(
+        WindowSampler([twice], **kw).make(one, one, one + 5).tokens,
+        WindowSampler([ep], **kw).make(one, one + 16, one + 5).tokens,
+    )
+
+
 def test_crop_before_takeover_keeps_the_context_and_the_correction_and_drops_robot_only_episodes(tmp_path):
     from assistive_teleop.data.episode import crop_before_takeover
     from assistive_teleop.train.command import load_episodes

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from assistive_teleop import spec
+from assistive_teleop import geometry, spec
 from assistive_teleop.errors import DatasetError
 
 __all__ = ["Episode", "crop_before_takeover"]
@@ -94,6 +94,11 @@ def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     results/cpu/continual_v9/). From another start model the cut gained no more than training on the demos alone
     (results/cpu/continual_v10/). Episodes without a take-over, which hold only the robot's own
     timing, are dropped. Demonstrations (no robot or human steps) are returned unchanged.
+
+    The cut keeps the travel the end effector had covered before step k (``attrs["travel_start"]``, metres,
+    read by ``data.windows``): its position tokens stay those of the full episode. Counted from the cut
+    instead, a mid-task state near the object carried the tokens of an episode's first steps, which a rollout
+    only shows at the start, far from it.
     """
     if context < 0:
         raise DatasetError(f"takeover context must be >= 0 steps, got {context}")
@@ -104,7 +109,9 @@ def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     if len(human) == 0:
         return None
     k = max(0, int(human[0]) - context)
-    attrs = {**ep.attrs, "cropped_from": k}
+    travel = geometry.cumulative_corner_distance(ep.state_vec[: k + 1, spec.STATE_EE_POSE], spec.EE_BOX_EXTENTS)
+    start = float(ep.attrs.get("travel_start", 0.0)) + float(travel[-1])
+    attrs = {**ep.attrs, "cropped_from": k, "travel_start": start}
     if int(attrs.get("success_step", -1)) >= 0:
         attrs["success_step"] = int(attrs["success_step"]) - k
     cut = ep.steps_from(k)

@@ -11,7 +11,8 @@ T_p - 1 (the last observed one), which is defined the same way in training and a
 Episodes shorter than T_s are padded at the end; ``valid`` marks the real steps so that padding never
 counts in the loss; ``weight`` scales each step's loss by who controlled it (``StepWeights``, after Sirius).
 Position tokens quantise the cumulative corner distance of the end-effector box counted from the episode's
-first step (``geometry.position_tokens``).
+first step (``geometry.position_tokens``); an episode cut from a longer one (``crop_before_takeover``) starts
+from the travel it had covered there (``attrs["travel_start"]``).
 """
 
 from __future__ import annotations
@@ -217,7 +218,12 @@ class WindowSampler:
         self.offsets = np.concatenate([[0], np.cumsum(self.lengths)[:-1]])
         self._state = np.concatenate([ep.state_vec for ep in usable]).astype(np.float64)
         self._action = np.concatenate([ep.action_vec for ep in usable]).astype(np.float64)
-        self._travel = np.concatenate([episode_travel(ep.state_vec[:, spec.STATE_EE_POSE]) for ep in usable])
+        self._travel = np.concatenate(
+            [
+                episode_travel(ep.state_vec[:, spec.STATE_EE_POSE], start=float(ep.attrs.get("travel_start", 0.0)))
+                for ep in usable
+            ]
+        )
         self._objmask = np.concatenate([ep.object_mask for ep in usable]).astype(bool)
         self._extents = np.stack([ep.entity_extents for ep in usable]).astype(np.float32)  # (E, J, 3)
         self._weight = np.concatenate(
