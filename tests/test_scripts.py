@@ -91,3 +91,8 @@ def test_operator_flags_tells_a_flag_in_the_executed_part_from_one_beyond_the_re
     assert flags_of(forecast(None), 5, 40, judge) is None
     assert flags_of(forecast(20), 5, 40, judge) == ("closes", True)
     assert flags_of(forecast(50), 5, 40, judge) == ("closes", False)  # only beyond the next re-plan at 40
+    grasp_error = _script("operator_flags").grasp_error
+    f = forecast(20)
+    f.actions[:, :3] = np.arange(150)[:, None] * np.array([0.001, 0.0, 0.0])  # moving along x, 1 mm per step
+    assert grasp_error(f, [0.015, 0.0, 0.01]) == [0.005, 0.0, -0.01]  # closes at x = 0.020
+    assert grasp_error(forecast(None), [0.0, 0.0, 0.0]) is None
