@@ -331,6 +331,46 @@ def test_finetune_collected_learns_the_corrections_cut_before_the_takeover(
         finetune_collected(tiny_checkpoint, collected, minutes=0.03, out=tmp_path / "no")
 
 
+def test_finetune_collected_keeps_the_old_model_when_the_new_one_solves_fewer_scenes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from assistive_teleop.cli import main
+    from assistive_teleop.data.store import EpisodeStore
+    from assistive_teleop.train import command
+
+    demos, collected = tmp_path / "demos.hdf5", tmp_path / "collected.hdf5"
+    for path, seed in ((demos, 1), (collected, 2)):
+        with EpisodeStore.open(path, "a") as st:
+            for ep in synthetic_episodes(2, seed=seed):
+                ep.task = "stack"  # a task with a simulator, so the check can roll out
+                if path == collected:
+                    ep.action_mode = np.zeros(len(ep), dtype=np.int8)
+                    ep.action_mode[10:] = spec.ActionMode.HUMAN
+                st.append(ep)
+    main(["train", "--preset", "cpu", "--data", str(demos), "--out", str(tmp_path / "run"), "--steps", "1"])
+    old = tmp_path / "run" / "best"
+    # The real check: both models drive one stack scene alone; a tie keeps the new model.
+    kept = command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft", check_episodes=1)
+    check = json.loads((tmp_path / "ft" / "rollout_check.json").read_text())
+    assert check["tasks"] == ["stack"] and check["seeds"] == [command.COLLECTED_CHECK_SEED] * 2
+    assert check["before"] == str(old) and check["after"] == str(tmp_path / "ft" / "best")
+    assert (
+        kept
+        == Path(check["kept"])
+        == (tmp_path / "ft" / "best" if check["success_after"] >= check["success_before"] else old)
+    )
+    with pytest.raises(ConfigError, match="at least 1 episode"):
+        command.rollout_check(old, old, ["stack"], 0)
+    # A new model that solves fewer scenes is not used; the old checkpoint is returned and the new one stays.
+    monkeypatch.setattr(command, "rollout_check", lambda b, a, t, n: {"success_before": 0.6, "success_after": 0.2})
+    assert command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft2", check_episodes=1) == old
+    assert (tmp_path / "ft2" / "best" / "config.json").is_file()
+    monkeypatch.setattr(command, "rollout_check", lambda b, a, t, n: {"success_before": 0.6, "success_after": 0.6})
+    assert command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft3", check_episodes=1) == (
+        tmp_path / "ft3" / "best"
+    )
+
+
 def test_the_app_refuses_a_non_positive_finetune_budget_before_serving(tmp_path: Path) -> None:
     from assistive_teleop.ui.app import AppConfig, run_app
 

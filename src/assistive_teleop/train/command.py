@@ -8,9 +8,10 @@ from __future__ import annotations
 import dataclasses
 import shlex
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import tyro
 
@@ -292,8 +293,45 @@ COLLECTED_TAKEOVER_CONTEXT = 60
 between sessions (``finetune_collected``): 3 s at 20 Hz (results/cpu/continual_v9/, continual_v10/)."""
 
 
+COLLECTED_CHECK_SEED = 3_000_000
+"""First scene of the rollout check that follows fine-tuning between sessions (``finetune_collected``): dev
+scenes, disjoint from the demonstrations' and collections' (0-) and from every evaluation's (1_100_000-,
+2_000_000-)."""
+
+
+def rollout_check(before: Path, after: Path, tasks: Sequence[str], episodes: int) -> dict[str, Any]:
+    """Autonomous success of two checkpoints on the same ``episodes`` dev scenes of each task, and which to keep.
+
+    The new model (``after``) is kept unless it solves fewer scenes than ``before``: the held-out forecast error
+    that picks ``best`` within a run does not tell how the robot does in closed loop (stack: a start model
+    picked at its lowest validation error solved 0.22 of 50 scenes, its last weights 0.70; a round of
+    fine-tuning on assisted episodes took that 0.70 model to 0.00-0.02; results/cpu/continual_v12/). This is
+    robomimic's rule: select by rollouts.
+    """
+    from assistive_teleop.eval.harness import Job, run_jobs
+
+    if episodes < 1:
+        raise ConfigError(f"the rollout check needs at least 1 episode per task, got {episodes}")
+    seeds = range(COLLECTED_CHECK_SEED, COLLECTED_CHECK_SEED + episodes)
+
+    def success(ckpt: Path) -> float:
+        jobs = [Job(t, "auto_pretrained", s, str(ckpt)) for t in tasks for s in seeds]
+        return sum(r.success for r in run_jobs(jobs, progress=False)) / len(jobs)
+
+    b, a = success(before), success(after)
+    return {
+        "tasks": list(tasks), "seeds": [seeds[0], seeds[-1]], "before": str(before), "after": str(after),
+        "success_before": b, "success_after": a, "kept": str(after if a >= b else before),
+    }  # fmt: skip
+
+
 def finetune_collected(
-    checkpoint: Path, collected: Path, minutes: float, out: Path | None = None, seed: int = 0
+    checkpoint: Path,
+    collected: Path,
+    minutes: float,
+    out: Path | None = None,
+    seed: int = 0,
+    check_episodes: int = 10,
 ) -> Path:
     """Continual learning between app sessions: fine-tune ``checkpoint`` on the person's corrections in ``collected``.
 
@@ -307,6 +345,10 @@ def finetune_collected(
     run uses the checkpoint's preset and ``minutes`` of training; returns the new checkpoint (``<out>/best``;
     ``out`` defaults to ``<collected>_finetuned_<time>`` beside the store), or ``checkpoint`` itself when the
     collected episodes hold no take-over to learn from. ``seed``: the training seed (batches, dropout).
+
+    Then both models drive ``check_episodes`` dev scenes of each collected task alone (``rollout_check``; 0
+    skips it), and the new one is returned only if it solves as many; the check is written to
+    ``<out>/rollout_check.json``. Tasks without a simulator (synthetic data) are not checked.
     """
     import json
     import time
@@ -343,4 +385,19 @@ def finetune_collected(
         seed=seed,
     )  # fmt: skip
     run_finetune(cmd)
-    return out / "best"
+    new = out / "best"
+    from assistive_teleop.sim import TASK_NAMES
+
+    with EpisodeStore.open(collected) as store:
+        tasks = [t for t in store.summary()["per_task"] if t in TASK_NAMES]
+    if check_episodes <= 0 or not tasks:
+        return new
+    print(f"rollout check: both models drive {check_episodes} dev scenes of {', '.join(tasks)} alone", flush=True)
+    check = rollout_check(checkpoint, new, tasks, check_episodes)
+    (out / "rollout_check.json").write_text(json.dumps(check, indent=1) + "\n")
+    b, a = check["success_before"], check["success_after"]
+    if a < b:
+        print(f"the fine-tuned model solves {a:.0%} against {b:.0%} before: keeping {checkpoint} ({new} stays on disk)")
+        return checkpoint
+    print(f"the fine-tuned model solves {a:.0%} against {b:.0%} before: using {new}", flush=True)
+    return new
