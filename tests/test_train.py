@@ -362,10 +362,10 @@ def test_finetune_collected_keeps_the_old_model_when_the_new_one_solves_fewer_sc
     with pytest.raises(ConfigError, match="at least 1 episode"):
         command.rollout_check(old, old, ["stack"], 0)
     # A new model that solves fewer scenes is not used; the old checkpoint is returned and the new one stays.
-    monkeypatch.setattr(command, "rollout_check", lambda b, a, t, n: {"success_before": 0.6, "success_after": 0.2})
+    monkeypatch.setattr(command, "rollout_check", lambda b, a, t, n, te: {"success_before": 0.6, "success_after": 0.2})
     assert command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft2", check_episodes=1) == old
     assert (tmp_path / "ft2" / "best" / "config.json").is_file()
-    monkeypatch.setattr(command, "rollout_check", lambda b, a, t, n: {"success_before": 0.6, "success_after": 0.6})
+    monkeypatch.setattr(command, "rollout_check", lambda b, a, t, n, te: {"success_before": 0.6, "success_after": 0.6})
     assert command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft3", check_episodes=1) == (
         tmp_path / "ft3" / "best"
     )

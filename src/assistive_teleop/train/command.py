@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import tyro
 
+from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError, DatasetError
 
 if TYPE_CHECKING:
@@ -299,7 +300,9 @@ scenes, disjoint from the demonstrations' and collections' (0-) and from every e
 2_000_000-)."""
 
 
-def rollout_check(before: Path, after: Path, tasks: Sequence[str], episodes: int) -> dict[str, Any]:
+def rollout_check(
+    before: Path, after: Path, tasks: Sequence[str], episodes: int, t_execute: int = spec.T_EXECUTE
+) -> dict[str, Any]:
     """Autonomous success of two checkpoints on the same ``episodes`` dev scenes of each task, and which to keep.
 
     The new model (``after``) is kept unless it solves fewer scenes than ``before``: the held-out forecast error
@@ -315,12 +318,13 @@ def rollout_check(before: Path, after: Path, tasks: Sequence[str], episodes: int
     seeds = range(COLLECTED_CHECK_SEED, COLLECTED_CHECK_SEED + episodes)
 
     def success(ckpt: Path) -> float:
-        jobs = [Job(t, "auto_pretrained", s, str(ckpt)) for t in tasks for s in seeds]
+        jobs = [Job(t, "auto_pretrained", s, str(ckpt), t_execute=t_execute) for t in tasks for s in seeds]
         return sum(r.success for r in run_jobs(jobs, progress=False)) / len(jobs)
 
     b, a = success(before), success(after)
     return {
-        "tasks": list(tasks), "seeds": [seeds[0], seeds[-1]], "before": str(before), "after": str(after),
+        "tasks": list(tasks), "seeds": [seeds[0], seeds[-1]], "t_execute": t_execute, "before": str(before),
+        "after": str(after),
         "success_before": b, "success_after": a, "kept": str(after if a >= b else before),
     }  # fmt: skip
 
@@ -332,6 +336,7 @@ def finetune_collected(
     out: Path | None = None,
     seed: int = 0,
     check_episodes: int = 10,
+    t_execute: int = spec.T_EXECUTE,
 ) -> Path:
     """Continual learning between app sessions: fine-tune ``checkpoint`` on the person's corrections in ``collected``.
 
@@ -347,7 +352,8 @@ def finetune_collected(
     collected episodes hold no take-over to learn from. ``seed``: the training seed (batches, dropout).
 
     Then both models drive ``check_episodes`` dev scenes of each collected task alone (``rollout_check``; 0
-    skips it), and the new one is returned only if it solves as many; the check is written to
+    skips it; ``t_execute``: actions per forecast, as the app runs), and the new one is returned only if it
+    solves as many; the check is written to
     ``<out>/rollout_check.json``. Tasks without a simulator (synthetic data) are not checked.
     """
     import json
@@ -393,7 +399,7 @@ def finetune_collected(
     if check_episodes <= 0 or not tasks:
         return new
     print(f"rollout check: both models drive {check_episodes} dev scenes of {', '.join(tasks)} alone", flush=True)
-    check = rollout_check(checkpoint, new, tasks, check_episodes)
+    check = rollout_check(checkpoint, new, tasks, check_episodes, t_execute)
     (out / "rollout_check.json").write_text(json.dumps(check, indent=1) + "\n")
     b, a = check["success_before"], check["success_after"]
     if a < b:
