@@ -346,15 +346,17 @@ def finetune_collected(
     (stack: 0.60 -> 0.05; results/cpu/continual_v8/). Of the recipes compared from one start model with three
     training seeds each (results/cpu/continual_v10/), this one kept assistive success highest (0.87, against 0.74
     for whole episodes in rollout-shaped windows), but no recipe beat as much fine-tuning on the demonstrations
-    alone. The model's own training data join in where those files exist here (so it does not forget them). The
-    run uses the checkpoint's preset and ``minutes`` of training; returns the new checkpoint (``<out>/best``;
-    ``out`` defaults to ``<collected>_finetuned_<time>`` beside the store), or ``checkpoint`` itself when the
-    collected episodes hold no take-over to learn from. ``seed``: the training seed (batches, dropout).
+    alone. From a stronger start model (0.70) it broke the model (0.00 and 0.02, 2 seeds;
+    results/cpu/continual_v12/), hence the rollout check at the end. The model's own training data join in
+    where those files exist here (so it does not forget them). The run uses the checkpoint's preset and
+    ``minutes`` of training; it returns the new checkpoint (``<out>/best``; ``out`` defaults to
+    ``<collected>_finetuned_<time>`` beside the store), or ``checkpoint`` itself when the collected episodes
+    hold no take-over to learn from. ``seed``: the training seed (batches, dropout).
 
     Then both models drive ``check_episodes`` dev scenes of each collected task alone (``rollout_check``; 0
     skips it; ``t_execute``: actions per forecast, as the app runs), and the new one is returned only if it
-    solves as many; the check is written to
-    ``<out>/rollout_check.json``. Tasks without a simulator (synthetic data) are not checked.
+    solves as many; the check is written to ``<out>/rollout_check.json``. Tasks without a simulator (synthetic
+    data) are not checked.
     """
     import json
     import time
