@@ -300,6 +300,11 @@ scenes, disjoint from the demonstrations' and collections' (0-) and from every e
 2_000_000-)."""
 
 
+def _keeps_new(success_before: float, success_after: float) -> bool:
+    """The rollout check's rule: the fine-tuned model is used unless it solves fewer scenes (a tie keeps it)."""
+    return success_after >= success_before
+
+
 def rollout_check(
     before: Path, after: Path, tasks: Sequence[str], episodes: int, t_execute: int = spec.T_EXECUTE
 ) -> dict[str, Any]:
@@ -325,7 +330,7 @@ def rollout_check(
     return {
         "tasks": list(tasks), "seeds": [seeds[0], seeds[-1]], "t_execute": t_execute, "before": str(before),
         "after": str(after),
-        "success_before": b, "success_after": a, "kept": str(after if a >= b else before),
+        "success_before": b, "success_after": a, "kept": str(after if _keeps_new(b, a) else before),
     }  # fmt: skip
 
 
@@ -362,6 +367,7 @@ def finetune_collected(
     import time
 
     from assistive_teleop.data.store import EpisodeStore
+    from assistive_teleop.sim import TASK_NAMES
 
     meta = json.loads((checkpoint / "config.json").read_text())
     training = meta.get("training", {})
@@ -371,7 +377,9 @@ def finetune_collected(
             f"{checkpoint} was trained with preset {preset!r}; fine-tuning continues a 'cpu' or 'paper' model only"
         )
     with EpisodeStore.open(collected) as store:
-        corrected = store.summary()["intervention_steps"]  # from the store's index: no arrays are read
+        summary = store.summary()  # from the store's index: no arrays are read
+    corrected = summary["intervention_steps"]
+    tasks = [t for t in summary["per_task"] if t in TASK_NAMES]  # the ones with a simulator to check on
     if corrected == 0:
         print(f"no take-over in {collected}: nothing to learn, {checkpoint} stays the model", flush=True)
         return checkpoint
@@ -394,17 +402,13 @@ def finetune_collected(
     )  # fmt: skip
     run_finetune(cmd)
     new = out / "best"
-    from assistive_teleop.sim import TASK_NAMES
-
-    with EpisodeStore.open(collected) as store:
-        tasks = [t for t in store.summary()["per_task"] if t in TASK_NAMES]
     if check_episodes <= 0 or not tasks:
         return new
     print(f"rollout check: both models drive {check_episodes} dev scenes of {', '.join(tasks)} alone", flush=True)
     check = rollout_check(checkpoint, new, tasks, check_episodes, t_execute)
     (out / "rollout_check.json").write_text(json.dumps(check, indent=1) + "\n")
     b, a = check["success_before"], check["success_after"]
-    if a < b:
+    if not _keeps_new(b, a):
         print(f"the fine-tuned model solves {a:.0%} against {b:.0%} before: keeping {checkpoint} ({new} stays on disk)")
         return checkpoint
     print(f"the fine-tuned model solves {a:.0%} against {b:.0%} before: using {new}", flush=True)
