@@ -340,3 +340,29 @@ def test_a_path_to_an_itch_beyond_the_table_box_is_not_leaving_the_workspace(itc
     assert op.judge(forecast_through(path, close_at=len(path))) is None  # the hand stays open: no grasp to judge
     path[-1] = spot + [0.0, 0.3, 0.0]  # far past it
     assert op.judge(forecast_through(path, close_at=len(path))) == TakeoverReason.LEAVES_WORKSPACE
+
+
+# ---- the app's session on the humanoid tasks ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("name", "seed"), [("drinking", 3000000), ("itch_scratch", 3000003)])
+def test_the_app_session_lets_the_expert_reach_beyond_the_table_box(name: str, seed: int) -> None:
+    """The mouth and the far sole lie outside the table-top box; the session's per-scene box must reach them."""
+    from assistive_teleop.teleop.session import ExpertPolicy, SessionConfig, TeleopSession, Workspace
+
+    task = make_task(name, seed)
+    s = TeleopSession(
+        task, ExpertPolicy(make_expert(name, seed)), None, None, SessionConfig(seed=seed, start_paused=False)
+    )
+    grown, table = (
+        (np.array(s.workspace.lo), np.array(s.workspace.hi)),
+        (np.array(Workspace().lo), np.array(Workspace().hi)),
+    )
+    assert np.any(grown[0][:2] < table[0][:2]) or np.any(grown[1] > table[1])
+    assert grown[0][2] == table[0][2]  # never lower than the table top
+    for _ in range(task.horizon):
+        s.tick()
+        if s.view().success:
+            break
+    assert s.view().success, f"the {name} expert did not finish through the app's session"
+    task.close()

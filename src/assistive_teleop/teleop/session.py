@@ -238,6 +238,25 @@ class Workspace:
             )
         return self.clamp(pose)
 
+    def covering(self, points: NDArray[np.floating], margin: float = 0.1) -> Workspace:
+        """This box grown to take in ``points`` (N, 3) with ``margin`` (m) to spare (a scene's objects), except
+        downwards: the floor stays where it is, so the fingers still cannot be driven into the table.
+
+        The table-top default does not reach every task: the drinking figure's mouth and the far sole of the
+        itch-scratching figure lie 0.1-0.25 m beyond its y range, where the experts' own paths go.
+        """
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if len(pts) == 0:
+            return self
+        lo = np.minimum(self.lo, pts.min(axis=0) - margin)
+        lo[2] = self.lo[2]
+        hi = np.maximum(self.hi, pts.max(axis=0) + margin)
+        return Workspace(
+            tuple(float(v) for v in lo),  # type: ignore[arg-type]
+            tuple(float(v) for v in hi),  # type: ignore[arg-type]
+            self.refuse_margin,
+        )
+
     def clamp(self, pose: NDArray[np.floating]) -> FloatArray:
         """``pose`` (7,) with its position clipped into the box and its quaternion normalised (w >= 0)."""
         out = np.array(pose, dtype=np.float64)
@@ -257,6 +276,7 @@ class SessionConfig:
     journal_every: int = 20  # steps between journal writes of the episode in flight (1 s at 20 Hz)
     max_speed: float = 0.5  # m/s: the human target is approached no faster than this
     max_rot_speed: float = 2.0  # rad/s
+    # The box every target is kept in; each scene grows it to take in its objects (``Workspace.covering``).
     workspace: Workspace = field(default_factory=Workspace)
     start_paused: bool = True  # wait for an operator (first browser) before the robot moves
     # Ask for help (pause, highlight, wait for take-over or resume) when a new forecast's spread is too large;
@@ -463,6 +483,7 @@ class TeleopSession:
 
     def _new_episode(self, seed: int) -> None:
         self.task.reset(seed)
+        self.workspace = self.config.workspace.covering(self.task.entity_poses()[:, :3])
         self.policy.reset(self.task)
         self.rec = EpisodeRecorder(self.task)
         self._model_file = self.task.model_xml()
@@ -626,7 +647,7 @@ class TeleopSession:
             self._require_control(client_id, "target")
             if self.mode is not Mode.HUMAN:
                 raise TeleopInputError("target refused: the robot is in control; take over first")
-            goal = self.config.workspace.check(pose)
+            goal = self.workspace.check(pose)
             self._human_goal = goal
             self._changed()
             return goal.copy()
@@ -725,7 +746,7 @@ class TeleopSession:
                     action = np.asarray(self.policy.act(self.task), dtype=np.float64)
                     if action.shape != (spec.ACTION_DIM,) or not np.all(np.isfinite(action)):
                         raise TeleopInputError(f"the robot policy returned an unusable action {action!r}")
-                    action[:7] = self.config.workspace.clamp(action[:7])  # a wild forecast stays on the table
+                    action[:7] = self.workspace.clamp(action[:7])  # a wild forecast stays in the scene's box
                 except Exception as e:  # any failure of the forecaster must end in a hold, never a crash
                     self._fault("the forecaster failed", e)
                     action = self._hold()
