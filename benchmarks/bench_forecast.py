@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import platform
 import time
 from pathlib import Path
 
@@ -38,6 +39,21 @@ def matmul_peak(dtype: torch.dtype, n: int = 2048, reps: int = 10) -> float:
     for _ in range(reps):
         a @ b
     return 2 * n**3 * reps / (time.perf_counter() - t) / 1e9
+
+
+def cpu_identity() -> dict[str, object]:
+    """The CPU's model name and the vector extensions that decide the kernels (bf16 and AMX need AVX-512)."""
+    model, flags = platform.processor() or platform.machine(), set()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name":
+                model = value.strip()
+            elif key.strip() == "flags":
+                flags = set(value.split())
+    wanted = ("avx2", "fma", "avx512f", "avx512_bf16", "amx_bf16", "amx_tile")
+    return {"model": model, "extensions": [f for f in wanted if f in flags]}
 
 
 def forward_gflop(cfg: ModelConfig, T: int) -> float:
@@ -149,12 +165,15 @@ def main() -> None:
     h, S, A = long_history(past)
     variants: dict[str, Forecaster] = {
         "fp32_eager": Forecaster(model, past, future, fast=False),
-        "bf16_eager": Forecaster(model, past, future, fast=True),
+        "fast_eager": Forecaster(model, past, future, fast=True),  # a bf16 copy where bf16 is native
     }
     if not args.no_compile:
-        variants["bf16_compiled"] = Forecaster(model, past, future, fast=True, compile=True)
+        variants["fast_compiled"] = Forecaster(model, past, future, fast=True, compile=True)
         variants["fp32_compiled"] = Forecaster(model, past, future, fast=False, compile=True)
-    peak = {"fp32": matmul_peak(torch.float32), "bf16": matmul_peak(torch.bfloat16)}
+    bf16_native = bf16_supported(torch.device("cpu"))
+    peak = {"fp32": matmul_peak(torch.float32)}
+    if bf16_native:  # without native bf16, a bf16 matmul is emulated and its "peak" means nothing
+        peak["bf16"] = matmul_peak(torch.bfloat16)
     gflop = forward_gflop(cfg, T)
     results: dict[str, dict[str, float]] = {}
     for name, fc in variants.items():
@@ -176,8 +195,14 @@ def main() -> None:
     starts = list(range(0, len(S) - T, max(1, (len(S) - T) // 20)))[:20]
     err = {name: forecast_error(fc, S, A, starts) for name, fc in variants.items()}
     print(f"preset {preset.name}: T = {past} + {future}, {gflop:.2f} GFLOP/forward, threads {torch.get_num_threads()}, "
-          f"bf16 native: {bf16_supported(torch.device('cpu'))}")  # fmt: skip
-    print(f"matmul peak: fp32 {peak['fp32']:.0f} GFLOP/s, bf16 {peak['bf16']:.0f} GFLOP/s")
+          f"bf16 native: {bf16_native}")  # fmt: skip
+    cpu = cpu_identity()
+    print(f"cpu: {cpu['model']} ({' '.join(cpu['extensions'])})")  # type: ignore[arg-type]
+    # The floor: one forward at 100% of the measured matmul peak. A latency goal below it needs fewer FLOPs or
+    # another machine, not better kernels.
+    floor = {kind: 1000 * gflop / p for kind, p in peak.items()}
+    peaks = [f"{k} {p:.0f} GFLOP/s (forward at peak: {floor[k]:.1f} ms)" for k, p in peak.items()]
+    print("matmul peak: " + ", ".join(peaks))
     base = results["nn.TransformerEncoder_fp32"]["p50_ms"]
     for name, r in results.items():
         line = f"{name:28s} p50 {r['p50_ms']:7.2f} ms  p99 {r['p99_ms']:7.2f} ms  x{base / r['p50_ms']:5.2f} vs encoder"
@@ -187,12 +212,20 @@ def main() -> None:
             rel = (err[name] - err["fp32_eager"]) / err["fp32_eager"]
             line += f"  forecast err {1000 * err[name]:.2f} mm ({100 * rel:+.2f}% vs fp32)"
         print(line)
+    fast = "fast_compiled" if "fast_compiled" in results else "fast_eager"
+    r, rel = results[fast], abs(err[fast] - err["fp32_eager"]) / err["fp32_eager"]
+    met = r["p50_ms"] <= 10 and r["p99_ms"] <= 15 and base / r["p50_ms"] >= 4 and rel <= 0.01
+    print(f"goal (p50 <= 10 ms, p99 <= 15 ms, >= 4x the encoder, error within 1% of fp32): "
+          f"{'met' if met else 'NOT met'} by {fast}; a forward at this CPU's fp32 peak takes {floor['fp32']:.1f} ms"
+          + (f", at its bf16 peak {floor['bf16']:.1f} ms" if "bf16" in floor else " (no native bf16)"))  # fmt: skip
     RESULTS.mkdir(exist_ok=True)
     out = RESULTS / f"forecast_{preset.name}.json"
     out.write_text(json.dumps({
         "preset": preset.name, "T_p": past, "T_f": future, "gflop_per_forward": gflop,
         "threads": torch.get_num_threads(),
-        "checkpoint": str(args.ckpt) if args.ckpt else "random init", "matmul_peak_gflops": peak, "latency": results,
+        "cpu": cpu, "bf16_native": bf16_native,
+        "checkpoint": str(args.ckpt) if args.ckpt else "random init", "matmul_peak_gflops": peak,
+        "forward_at_peak_ms": floor, "latency": results,
         "forecast_error_m": err, "iters": args.iters, "load_average_1min": os.getloadavg()[0],
     }, indent=2))  # fmt: skip
     print(f"wrote {out}")
