@@ -11,8 +11,9 @@ import pytest
 
 from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
+from assistive_teleop.eval import harness
 from assistive_teleop.eval.command import EvalCommand, run_eval
-from assistive_teleop.eval.harness import Job, run_job, training_seeds
+from assistive_teleop.eval.harness import SIMULATOR_ERROR, Job, run_job, training_seeds
 from assistive_teleop.experts import ScriptedExpert, make_expert, run_expert_episode
 from assistive_teleop.forecast import Forecaster
 from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
@@ -285,6 +286,16 @@ def test_eval_writes_every_output_with_the_right_columns(tmp_path, tiny_checkpoi
     table = (out / "table.md").read_text()
     assert "A. Block stacking" in table and "Average" in table
     assert summary["average"]["manual"]["success_rate"] == 1.0
+
+
+def test_an_episode_the_simulator_breaks_counts_as_failed_and_the_next_one_runs() -> None:
+    harness._task.cache_clear()
+    harness._task("stack").env.sim.model.opt.gravity[:] = np.nan  # this worker's physics diverges at once
+    broken = run_job(Job("stack", "manual", 3000000, None))
+    assert not broken.success and broken.reasons.startswith(SIMULATOR_ERROR)
+    assert "non-finite state" in broken.reasons
+    again = run_job(Job("stack", "manual", 3000000, None))  # on a rebuilt simulator
+    assert again.success and again.reasons == ""
 
 
 def test_eval_executes_t_execute_actions_per_forecast(tiny_checkpoint):

@@ -48,7 +48,7 @@ def _episodes_for(task: str, n: int) -> int:
 
 
 def run_eval(cmd: EvalCommand) -> dict[str, Any]:
-    from assistive_teleop.eval.harness import MODES, Job, checkpoint_for, run_jobs, training_seeds
+    from assistive_teleop.eval.harness import MODES, SIMULATOR_ERROR, Job, checkpoint_for, run_jobs, training_seeds
     from assistive_teleop.eval.report import write_report
 
     unknown = set(cmd.modes) - set(MODES)
@@ -90,4 +90,10 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
     }
     summary = write_report(results, cmd.out, meta)
     print((cmd.out / "table.md").read_text())
+    broken = [r for r in results if r.reasons.startswith(SIMULATOR_ERROR)]
+    if broken:
+        print(
+            f"warning: the simulator failed in {len(broken)} episode(s), counted as failures "
+            f"(episodes.csv, column reasons): " + ", ".join(f"{r.task}/{r.mode}/{r.seed}" for r in broken[:10])
+        )
     return summary

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from assistive_teleop import spec
-from assistive_teleop.errors import CheckpointError, ConfigError
+from assistive_teleop.errors import CheckpointError, ConfigError, SimulationError
 
 __all__ = ["MODES", "EpisodeResult", "Job", "checkpoint_for", "eval_operator", "run_jobs", "training_seeds"]
 
@@ -121,8 +121,21 @@ def eval_operator(task: Any, task_name: str, seed: int) -> Any:
     return SimulatedOperator(task, make_expert(task_name, 10_000_000 + seed))
 
 
+SIMULATOR_ERROR = "simulator error"  # the reasons of an episode the simulator ended (counted as a failure)
+
+
 def run_job(job: Job) -> EpisodeResult:
-    """Run one evaluation episode."""
+    """Run one evaluation episode. If the simulator fails during it (NaNs, an unstable state), the episode
+    counts as failed with that reason and the worker's simulator is rebuilt: one unstable scene must not
+    end a run of hundreds and lose the rest."""
+    try:
+        return _run_episode(job)
+    except SimulationError as e:
+        _task.cache_clear()
+        return EpisodeResult(job.task, job.mode, job.seed, False, 0, 0.0, 0, 0, f"{SIMULATOR_ERROR}: {e}")
+
+
+def _run_episode(job: Job) -> EpisodeResult:
     from assistive_teleop.experts import make_expert, run_expert_episode
     from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
     from assistive_teleop.teleop.operator import run_assisted
