@@ -211,6 +211,19 @@ def test_import_refuses_what_it_cannot_convert(robosuite_demo: dict[str, Any], t
     junk.write_bytes(b"\x00" * 100)
     with pytest.raises(DatasetError, match="not an HDF5 file"):
         import_robomimic(junk, tmp_path / "o5.hdf5", progress=False)
+    for name, edit, message in [
+        ("flat", lambda x: x[:, 0], "must be 2-D arrays"),
+        ("nan", lambda x: np.where(np.arange(len(x))[:, None] == 3, np.nan, x), "NaN or inf"),
+    ]:
+        bad = tmp_path / f"{name}.hdf5"
+        shutil.copy(raw, bad)
+        with h5py.File(bad, "a") as f:
+            g = next(iter(f["data"].values()))
+            states = edit(np.asarray(g["states"]))
+            del g["states"]
+            g.create_dataset("states", data=states)
+        with pytest.raises(DatasetError, match=message):
+            import_robomimic(bad, tmp_path / f"o_{name}.hdf5", progress=False)
     assert not (tmp_path / "o1.hdf5").exists()  # nothing half-written on refusal
 
 

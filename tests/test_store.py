@@ -194,6 +194,31 @@ def test_refuses_foreign_truncated_and_non_hdf5_files(tmp_path: Path) -> None:
         EpisodeStore.open(ours)
 
 
+def test_a_store_file_missing_a_field_or_with_bad_json_gives_a_dataset_error(tmp_path: Path) -> None:
+    def store_without_journal(name: str) -> Path:
+        path = tmp_path / name
+        with EpisodeStore.open(path, "a", env_args={"env_name": "Stack"}) as store:
+            store.append(make_episode(0, T=50))
+        shutil.rmtree(tmp_path / f"{name}.journal")
+        return path
+
+    no_mode = store_without_journal("no_mode.hdf5")
+    with h5py.File(no_mode, "r+") as f:
+        del f["data/demo_0/action_mode"]
+    with pytest.raises(DatasetError, match=r"demo_0 lacks a field.*action_mode"):
+        EpisodeStore.open(no_mode)
+    bad_json = store_without_journal("bad_json.hdf5")
+    with h5py.File(bad_json, "r+") as f:
+        f["data"].attrs["env_args"] = "{not json"
+    with pytest.raises(DatasetError, match=r"env_args.*not valid JSON"):
+        EpisodeStore.open(bad_json)
+    with h5py.File(bad_json, "r+") as f:
+        f["data"].attrs["env_args"] = "{}"
+        f["data/demo_0"].attrs["episode_attrs"] = "[1, 2]"
+    with EpisodeStore.open(bad_json) as store, pytest.raises(DatasetError, match="episode_attrs must be a JSON object"):
+        store.read(0)
+
+
 def test_truncated_main_file_is_rebuilt_from_the_journal(tmp_path: Path) -> None:
     path = tmp_path / "s.hdf5"
     with EpisodeStore.open(path, "a") as store:

@@ -130,6 +130,8 @@ def read_source_meta(f: h5py.File, path: Path) -> SourceMeta:
             f"{path}: the 'data' group has neither 'env_args' (robomimic) nor 'env'/'env_info' (robosuite) "
             "attributes, so the environment it was recorded in is unknown"
         )
+    if not isinstance(kwargs, dict):
+        raise DatasetError(f"{path}: env_args' env_kwargs must be a JSON object, got {type(kwargs).__name__}")
     robots = kwargs.get("robots", "Panda")
     robots = [robots] if isinstance(robots, str) else list(robots)
     if len(robots) != 1:
@@ -237,6 +239,14 @@ def _convert_demo(
         raise DatasetError(f"{where} has no 'model_file' attribute; its scene cannot be rebuilt")
     states = np.asarray(g["states"], dtype=np.float64)  # (T, S)
     actions = np.asarray(g["actions"], dtype=np.float64)  # (T, A)
+    if states.ndim != 2 or actions.ndim != 2 or actions.shape[-1] < 1:
+        raise DatasetError(
+            f"{where}: 'states' {states.shape} and 'actions' {actions.shape} must be 2-D arrays, one row per step"
+        )
+    if not (np.all(np.isfinite(states)) and np.all(np.isfinite(actions))):
+        raise DatasetError(
+            f"{where}: 'states' or 'actions' hold NaN or inf; the demo is damaged and cannot be replayed"
+        )
     T = len(states)
     if T == 0 or len(actions) != T:
         raise DatasetError(f"{where}: {T} states but {len(actions)} actions; expected one action per state")

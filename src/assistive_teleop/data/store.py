@@ -160,7 +160,7 @@ def _read_demo(g: h5py.Group, where: str) -> Episode:
             success=bool(a["success"]),
             model_file=str(a["model_file"]),
             obs={k: np.array(v) for k, v in g["obs"].items()} if "obs" in g else {},
-            attrs=json.loads(str(a.get("episode_attrs", "{}"))),
+            attrs=_json_attr(str(a.get("episode_attrs", "{}")), f"{where}: episode_attrs"),
         )
     except KeyError as e:
         raise DatasetError(
@@ -239,16 +239,36 @@ class _Entry:
 
 
 def _entry_of(index: int, g: h5py.Group) -> _Entry:
-    mode = np.asarray(g["action_mode"])
-    return _Entry(
-        index=index,
-        num_samples=int(g.attrs["num_samples"]),
-        success=bool(g.attrs["success"]),
-        task=str(g.attrs["task"]),
-        robot=str(g.attrs["robot"]),
-        human_steps=int(np.sum(mode != 0)),
-        intervention_steps=int(np.sum(mode == 1)),
-    )
+    try:
+        mode = np.asarray(g["action_mode"])
+        return _Entry(
+            index=index,
+            num_samples=int(g.attrs["num_samples"]),
+            success=bool(g.attrs["success"]),
+            task=str(g.attrs["task"]),
+            robot=str(g.attrs["robot"]),
+            human_steps=int(np.sum(mode != 0)),
+            intervention_steps=int(np.sum(mode == 1)),
+        )
+    except (KeyError, TypeError, ValueError) as e:
+        raise DatasetError(
+            f"{g.file.filename}: {g.name} lacks a field of this store's format or has a bad one ({e}); every "
+            "demo needs the dataset action_mode and the attributes num_samples, success, task and robot. "
+            "A robomimic file from elsewhere goes through `assistive-teleop import-robomimic`."
+        ) from e
+
+
+def _json_attr(text: str, where: str) -> dict[str, Any]:
+    """A JSON object stored as text (``env_args``, ``episode_attrs``), or a DatasetError saying where."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise DatasetError(
+            f"{where} is not valid JSON ({e}); the file was written by something else or is damaged"
+        ) from e
+    if not isinstance(value, dict):
+        raise DatasetError(f"{where} must be a JSON object, got {type(value).__name__}")
+    return value
 
 
 def _complete_demos(data: h5py.Group) -> dict[int, h5py.Group]:
@@ -351,7 +371,7 @@ class EpisodeStore:
         self._adopt_main()
         env_file = self.journal / "env_args.json"
         if env_file.exists():
-            self._env_args = json.loads(env_file.read_text())
+            self._env_args = _json_attr(env_file.read_text(), str(env_file))
         elif env_args is not None:
             self._env_args = dict(env_args)
             _atomic_write_text(env_file, json.dumps(self._env_args))
@@ -387,7 +407,7 @@ class EpisodeStore:
     def _open_for_read(self) -> None:
         if self._journal_indices():  # the journal is the truth; its committed files never change
             env_file = self.journal / "env_args.json"
-            self._env_args = json.loads(env_file.read_text()) if env_file.exists() else {}
+            self._env_args = _json_attr(env_file.read_text(), str(env_file)) if env_file.exists() else {}
             self._load_journal_entries()
             self._from_journal = True
             if os.access(self.journal, os.W_OK) and self._try_lock():  # no writer: bring a stale main up to date
@@ -398,7 +418,7 @@ class EpisodeStore:
             return
         with open_hdf5(self.path) as f:
             data = check_store_file(f, self.path)
-            self._env_args = json.loads(str(data.attrs.get("env_args", "{}")))
+            self._env_args = _json_attr(str(data.attrs.get("env_args", "{}")), f"{self.path}: data.attrs['env_args']")
             for index, g in _complete_demos(data).items():
                 self._entries[index] = _entry_of(index, g)
         self._entries = dict(sorted(self._entries.items()))
