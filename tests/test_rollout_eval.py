@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from assistive_teleop import spec
-from assistive_teleop.errors import ConfigError
+from assistive_teleop.errors import ConfigError, DatasetError
 from assistive_teleop.eval import harness
 from assistive_teleop.eval.command import EvalCommand, run_eval
 from assistive_teleop.eval.harness import SIMULATOR_ERROR, Job, run_job, training_seeds
@@ -346,6 +346,9 @@ def test_forecast_quality_measures_model_and_both_baselines_on_the_same_cuts(tas
     # Retrieval from the same demonstrations it is tested on is exact: a check that it really retrieves.
     exact = evaluate_forecasts(Forecaster.load(tiny_checkpoint), eps[2:], eps[2:], stride=30)
     assert exact["nearest_neighbour"]["ade_m"] < 1e-9
+    short = [run_expert_episode(task, make_expert("stack", 43), 43, max_steps=15)]
+    with pytest.raises(DatasetError, match="no cut points"):
+        evaluate_forecasts(Forecaster.load(tiny_checkpoint), eps[:2], short, stride=30)
 
 
 def test_collect_with_an_assist_checkpoint_stores_assisted_episodes(tmp_path, tiny_checkpoint):

@@ -257,3 +257,31 @@ def test_control_loop_runs_at_20hz(task) -> None:
 def test_missing_checkpoint_says_what_to_do(tmp_path: Path) -> None:
     with pytest.raises(CheckpointError, match="--robot expert"):
         load_forecast_policy(tmp_path / "nope")
+
+
+def test_a_failed_save_in_the_app_pauses_and_keeps_the_episode(task, tmp_path: Path) -> None:
+    """A button whose action fails (here Save into a store opened for reading) must not die in viser's callback
+    thread: the arm holds, the person is told, and the episode in flight stays to be saved again."""
+    import socket
+    from types import SimpleNamespace
+
+    from assistive_teleop.ui.app import TeleopApp
+
+    path = tmp_path / "ro.hdf5"
+    EpisodeStore.open(path, "a", env_args=task.env_args()).close()  # an empty store
+    read_only = EpisodeStore.open(path)
+    s = _session(task, read_only, path, auto_save=False)
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    app = TeleopApp(s, port=port, shadows=False)
+    try:
+        assert s.connect("7")  # a browser tab, in control
+        for _ in range(5):
+            s.tick()
+        app._guarded(lambda c: s.save(c))(SimpleNamespace(client_id=7, client=None))
+        assert s.paused and "open for reading" in s.pause_reason
+        assert len(s.rec) == 5  # nothing recorded was dropped
+    finally:
+        app.server.stop()
+        read_only.close()

@@ -331,6 +331,17 @@ def test_finetune_collected_learns_the_corrections_cut_before_the_takeover(
         finetune_collected(tiny_checkpoint, collected, minutes=0.03, out=tmp_path / "no")
 
 
+def test_finetune_collected_refuses_a_checkpoint_without_a_readable_config(tmp_path: Path) -> None:
+    from assistive_teleop.train.command import finetune_collected
+
+    (tmp_path / "ck").mkdir()
+    with pytest.raises(CheckpointError, match=r"cannot read .*config\.json"):
+        finetune_collected(tmp_path / "ck", tmp_path / "collected.hdf5", minutes=1.0)
+    (tmp_path / "ck" / "config.json").write_text("{truncated")
+    with pytest.raises(CheckpointError, match=r"cannot read .*config\.json"):
+        finetune_collected(tmp_path / "ck", tmp_path / "collected.hdf5", minutes=1.0)
+
+
 def test_finetune_collected_keeps_the_old_model_when_the_new_one_solves_fewer_scenes(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

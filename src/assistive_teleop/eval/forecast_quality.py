@@ -91,6 +91,11 @@ def evaluate_forecasts(
             cv = p[t - 1] + v * np.arange(1, horizon + 1)[:, None]
             res["constant_velocity"].append(_errors(cv, true))
             res["nearest_neighbour"].append(_errors(nn.predict(p[:t]), true))
+    if not res["model"]:
+        raise DatasetError(
+            f"no cut points: forecast quality needs test episodes longer than 20 steps, got lengths "
+            f"{[len(ep) for ep in test_eps]}"
+        )
     out: dict[str, Any] = {"cuts": len(res["model"]), "horizon_steps": horizon}
     for name, errs in res.items():
         a = np.asarray(errs)

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 import tyro
 
 from assistive_teleop import spec
-from assistive_teleop.errors import ConfigError, DatasetError
+from assistive_teleop.errors import CheckpointError, ConfigError, DatasetError
 
 if TYPE_CHECKING:
     from assistive_teleop.data.episode import Episode
@@ -369,8 +369,13 @@ def finetune_collected(
     from assistive_teleop.data.store import EpisodeStore
     from assistive_teleop.sim import TASK_NAMES
 
-    meta = json.loads((checkpoint / "config.json").read_text())
-    training = meta.get("training", {})
+    try:
+        meta = json.loads((checkpoint / "config.json").read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise CheckpointError(
+            f"cannot read {checkpoint / 'config.json'} ({e}); pass the checkpoint directory the app ran with"
+        ) from e
+    training = meta.get("training", {}) if isinstance(meta, dict) else {}
     preset = str(training.get("preset", "")).removesuffix("-finetune")
     if preset not in ("cpu", "paper"):
         raise ConfigError(

@@ -12,6 +12,7 @@ In human mode the controlling tab gets a transform gizmo at the target pose; dra
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -23,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 
 from assistive_teleop import spec
-from assistive_teleop.errors import ConfigError, TeleopInputError
+from assistive_teleop.errors import AssistiveTeleopError, ConfigError, TeleopInputError
 from assistive_teleop.teleop.devices import SpaceMouseInput, gizmo_pose, open_spacemouse
 from assistive_teleop.teleop.session import ControlLoop, Mode, SessionView, TeleopSession
 from assistive_teleop.ui.scene import ForecastOverlay, MujocoScene, TargetGhost, body_poses, wxyz
@@ -176,6 +177,12 @@ class TeleopApp:
             except TeleopInputError as e:
                 if event.client is not None:
                     event.client.add_notification("Refused", str(e), auto_close_seconds=5.0, color="red")
+            except (AssistiveTeleopError, OSError) as e:  # e.g. Save on a full disk, a scene that fails to load
+                log.exception("%s failed", getattr(fn, "__name__", "the action"))
+                with contextlib.suppress(TeleopInputError):  # the arm holds while the person reads it
+                    self.session.pause(cid, reason=f"failed: {e}")
+                if event.client is not None:
+                    event.client.add_notification("Failed", f"{e}", auto_close_seconds=None, color="red")
             self._redraw()
 
         return handler
