@@ -103,6 +103,21 @@ def test_resume_after_interruption_matches_an_uninterrupted_run(tmp_path: Path) 
     assert rec["loss"] == {"gripper_weight": preset.loss.gripper_weight, "object_loss": True}
 
 
+def test_resuming_into_another_model_or_a_damaged_state_says_so(tmp_path: Path) -> None:
+    preset = replace(TINY, eval_every=5, checkpoint_every=5)
+    train(preset, TRAIN, VALID, tmp_path / "run", steps=5, progress=False)
+    with pytest.raises(CheckpointError, match=r"belongs to a run of another model.*object_pointer"):
+        train(preset, TRAIN, VALID, tmp_path / "run", steps=10, progress=False, object_pointer=True)
+    state = tmp_path / "run" / "last" / "train_state.json"
+    full = json.loads(state.read_text())
+    state.write_text(json.dumps({k: v for k, v in full.items() if k != "rng"}))
+    with pytest.raises(CheckpointError, match=r"lacks \['rng'\]"):
+        train(preset, TRAIN, VALID, tmp_path / "run", steps=10, progress=False)
+    state.write_text("{cut off")
+    with pytest.raises(CheckpointError, match="cannot be resumed"):
+        train(preset, TRAIN, VALID, tmp_path / "run", steps=10, progress=False)
+
+
 def test_time_budget_stops_training(tmp_path: Path) -> None:
     r = train(TINY, TRAIN, VALID, tmp_path / "run", steps=100_000, time_budget_s=1.0, progress=False)
     assert r.stopped_by == "time budget" and r.steps < 100_000

@@ -156,8 +156,17 @@ def load_train_state(path: str | Path, optimizer: torch.optim.Optimizer) -> dict
     st_file, opt_file = path / "train_state.json", path / "optimizer.safetensors"
     if not (st_file.is_file() and opt_file.is_file()):
         raise CheckpointError(f"{path} is not resumable: it lacks train_state.json or optimizer.safetensors")
-    train_state = json.loads(st_file.read_text())
-    tensors = load_file(str(opt_file))
+    try:
+        train_state = json.loads(st_file.read_text())
+        tensors = load_file(str(opt_file))
+    except (OSError, ValueError, SafetensorError) as e:  # JSONDecodeError is a ValueError
+        raise CheckpointError(f"{path} cannot be resumed: {e}. Delete {path} to start the run over") from e
+    missing = [k for k in ("step", "elapsed_s", "best", "best_step", "bad_evals", "rng", "param_groups")
+               if k not in train_state]  # fmt: skip
+    if missing:
+        raise CheckpointError(
+            f"{st_file} lacks {missing}; it was not written by this trainer. Delete {path} to start over"
+        )
     state: dict[int, dict[str, torch.Tensor]] = {}
     for key, v in tensors.items():
         if key == "_empty":

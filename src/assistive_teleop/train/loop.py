@@ -30,7 +30,7 @@ from tqdm import tqdm
 
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.data.windows import WindowBatch, WindowSampler, window_statistics
-from assistive_teleop.errors import ConfigError, DatasetError
+from assistive_teleop.errors import CheckpointError, ConfigError, DatasetError
 from assistive_teleop.model.loss import forecast_loss
 from assistive_teleop.model.network import ForecastTransformer
 from assistive_teleop.model.normalizer import Normalizer
@@ -288,6 +288,16 @@ def train(
     last_dir = out / "last"
     if (last_dir / "train_state.json").is_file():
         resumed = ckpt.load_checkpoint(last_dir)
+        if resumed.model.cfg != model.cfg:
+            diff = {
+                k: (v, getattr(model.cfg, k))
+                for k, v in asdict(resumed.model.cfg).items()
+                if getattr(model.cfg, k) != v
+            }
+            raise CheckpointError(
+                f"{last_dir} belongs to a run of another model (stored vs asked: {diff}); resume it with the same "
+                f"command, or use another --out (or delete {last_dir}) to start a new run"
+            )
         model.load_state_dict(resumed.model.state_dict())
         model.normalizer = resumed.model.normalizer.to(device)
         st = ckpt.load_train_state(last_dir, opt)
