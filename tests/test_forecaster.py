@@ -38,7 +38,12 @@ def test_forecast_shapes_frames_and_gripper(run_dir: Path) -> None:
     assert f.start_step == 70 and f.past_steps == 40 and len(f) == 24
     np.testing.assert_allclose(np.linalg.norm(f.actions[:, 3:7], axis=1), 1.0, atol=1e-9)
     assert set(np.unique(f.actions[:, 7])) <= {0.0, 1.0}
-    assert np.all((f.gripper_prob >= 0) & (f.gripper_prob <= 1))
+    # The gripper state is the sigmoid of the network's logit at the same steps (read through the model itself).
+    t, _, lengths = fc._inputs(h)
+    with torch.inference_mode():
+        logits = fc.model(t["state"], t["action"], t["tokens"], t["observed"])[0][0, lengths[0] : lengths[0] + 24]
+    expected = torch.sigmoid(logits[:, spec.STATE_GRIPPER][:, 0]).double().numpy()
+    np.testing.assert_allclose(f.gripper_prob, expected, atol=1e-5)
     # Absolute world frame: near the episode's own positions (within a metre), not near the window origin.
     assert np.linalg.norm(f.ee_positions.mean(0) - ep.state_vec[70:94, :3].mean(0)) < 1.0
     assert np.linalg.norm(f.ee_positions.mean(0)) > 0.5

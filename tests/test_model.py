@@ -98,7 +98,8 @@ def test_residual_objects_start_from_the_last_observed_step_and_do_not_leak() ->
 def test_index_embedding_tells_masked_steps_apart() -> None:
     torch.manual_seed(0)
     state, action, tokens, observed = _inputs()
-    with_idx = ForecastTransformer(TINY).eval()(state, action, tokens, observed)[0]
+    # Both bidirectional: under causal attention masked steps differ anyway (they see different prefixes).
+    with_idx = ForecastTransformer(replace(TINY, causal=False)).eval()(state, action, tokens, observed)[0]
     no_idx = ForecastTransformer(replace(TINY, use_index_embedding=False, causal=False)).eval()
     out = no_idx(state, action, tokens, observed)[0]
     # Bidirectional and without the index embedding, identical zero inputs give identical outputs.

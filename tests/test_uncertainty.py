@@ -90,7 +90,18 @@ def test_spread_vs_error_measures_on_held_out_windows(tiny_checkpoint, episodes)
     fc = Forecaster.load(tiny_checkpoint, uncertainty=True)
     r = spread_vs_error(fc, episodes[2:], stride=10, window=10)
     assert r["cuts"] == len(range(10, len(episodes[2]) - 10, 10))
-    assert -1.0 <= r["per_forecast"]["spearman"] <= 1.0
+    # The same pairs, built here from the forecaster directly: the spread of each forecast's first 10 steps
+    # against its error there, so the correlation is of the right numbers (correlations() is tested above).
+    ep, spreads, errors = episodes[2], [], []
+    for t in range(10, len(ep) - 10, 10):
+        h = fc.new_history()
+        h.extend(ep.state_vec[:t], ep.action_vec[:t])
+        f = fc.forecast(h)
+        true = ep.state_vec[t : t + fc.future_steps, :3]
+        spreads.append(f.spread[:10].max())
+        errors.append(np.linalg.norm(f.states[: len(true), :3] - true, axis=-1)[:10].mean())
+    assert r["per_forecast"] == pytest.approx(correlations(np.array(spreads), np.array(errors)))
+    assert r["error_m"]["mean"] == pytest.approx(np.mean(errors))
     assert r["per_step"]["n"] > r["cuts"]
     with pytest.raises(ConfigError, match="uncertainty=True"):
         spread_vs_error(Forecaster.load(tiny_checkpoint), episodes[2:])

@@ -215,7 +215,13 @@ def test_forecast_anchored_windows_start_where_a_rollout_would() -> None:
     forecast_point = b.start + b.past_len
     # A window with less than the shortest past drawn (10) starts at the episode's first step, as a rollout's.
     assert np.all(b.start[b.past_len < 10] == 0) and np.any(b.past_len < 10)
-    assert np.all(b.past_len == np.minimum(forecast_point, b.past_len.clip(10)))
+    # T_p is the drawn P cut to the steps that exist: below 10 only where the forecast point c is below 10.
+    assert np.all((b.past_len < 10) == (forecast_point < 10))
+    assert np.all(b.past_len[forecast_point < 10] == forecast_point[forecast_point < 10])
+    # Where the whole drawn past fits, T_p ~ U(10, 30): every value shows up, near uniformly.
+    drawn = b.past_len[forecast_point >= 30]
+    counts = np.bincount(drawn, minlength=31)[10:31]
+    assert counts.min() > 0.5 * len(drawn) / 21 and counts.max() < 1.5 * len(drawn) / 21
     assert b.past_len.min() == 1 and b.past_len.max() == 30
     assert forecast_point.min() == 1 and forecast_point.max() == n - 1  # every step can be the first predicted
     # "start" anchoring gives windows that begin mid-episode with a short past, which a rollout never shows.
