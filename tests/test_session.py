@@ -146,6 +146,16 @@ def test_disconnect_of_controller_holds_pose(task) -> None:
     s.resume("tab-b")  # the watcher has become the controller
     s.tick()
     assert len(s.rec) == n + 1
+    # Or the new controller takes over: that drives at once, from where the hand is, and is not a new take-over.
+    s.connect("tab-c")
+    s.disconnect("tab-b")
+    assert s.paused and "Take over (T)" in s.pause_reason
+    takeovers = s._takeovers
+    s.take_over("tab-c")
+    assert not s.paused and s.mode is Mode.HUMAN and s._takeovers == takeovers
+    np.testing.assert_allclose(s.view().target, task.hold_action()[:7])
+    s.tick()
+    assert len(s.rec) == n + 2 and s.rec.modes[-1] == spec.ActionMode.HUMAN
 
 
 def test_forecaster_exception_holds_pose(task) -> None:
@@ -285,3 +295,19 @@ def test_a_failed_save_in_the_app_pauses_and_keeps_the_episode(task, tmp_path: P
     finally:
         app.server.stop()
         read_only.close()
+
+
+def test_a_new_app_session_starts_after_the_last_stored_scene_of_its_task(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from assistive_teleop.ui.app import first_new_seed
+    from test_store import make_episode
+
+    path = tmp_path / "c.hdf5"
+    assert first_new_seed(path, "stack") == 0  # no store yet
+    with EpisodeStore.open(path, "a") as store:
+        for seed, name in ((3, "stack"), (7, "stack"), (20, "nut_round")):
+            store.append(replace(make_episode(seed), task=name))
+    assert first_new_seed(path, "stack") == 8
+    assert first_new_seed(path, "nut_round") == 21
+    assert first_new_seed(path, "drinking") == 0

@@ -93,6 +93,17 @@ def test_scene_updates_only_moved_bodies(model_data) -> None:
         assert overlay._tube is not None
         overlay.set_forecast(None, None, 0.0)
         assert not overlay.future.visible and not overlay._marks
+        # A long episode's path, then the next episode's first steps: the same line, updated in place, and
+        # nothing of the old path left (the padding is zero-length segments at the new path's end).
+        long = np.stack([np.linspace(0, 0.5, 100), np.zeros(100), np.full(100, 1.0)], axis=1)
+        overlay.set_past(long)
+        line = overlay.past
+        fresh = long[:3] + [0.0, 0.2, 0.0]
+        overlay.set_past(fresh)
+        assert overlay.past is line
+        seg = overlay.past.points
+        np.testing.assert_allclose(seg[:2], np.stack([fresh[:-1], fresh[1:]], axis=1), atol=1e-6)
+        np.testing.assert_allclose(seg[2:], np.broadcast_to(fresh[-1], seg[2:].shape), atol=1e-6)
     finally:
         server.stop()
 

@@ -232,6 +232,7 @@ class _Entry:
     robot: str
     human_steps: int  # steps not driven by the robot: a whole manual demo, or the interventions
     intervention_steps: int  # steps of human intervention during assisted tele-op (action_mode == 1)
+    seed: int = -1  # the scene's seed (-1: unknown, e.g. an imported demo)
 
     @property
     def name(self) -> str:
@@ -249,6 +250,7 @@ def _entry_of(index: int, g: h5py.Group) -> _Entry:
             robot=str(g.attrs["robot"]),
             human_steps=int(np.sum(mode != 0)),
             intervention_steps=int(np.sum(mode == 1)),
+            seed=int(g.attrs.get("seed", -1)),
         )
     except (KeyError, TypeError, ValueError) as e:
         raise DatasetError(
@@ -605,6 +607,10 @@ class EpisodeStore:
         with open_hdf5(self.path) as f:
             for name in self.names(mask):
                 yield _read_demo(f["data"][name], f"{self.path}:data/{name}")
+
+    def seeds(self, task: str | None = None) -> list[int]:
+        """The scene seeds of the stored episodes (of ``task`` if given), in store order; -1 where unknown."""
+        return [e.seed for e in self._entries.values() if task is None or e.task == task]
 
     def summary(self) -> dict[str, Any]:
         """Counts without reading the arrays: episodes, successes, frames, splits, human share, per task."""

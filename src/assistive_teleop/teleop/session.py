@@ -107,6 +107,8 @@ class ExpertPolicy:
     It shows no forecast; it exists so the app, its tests and the benchmark run before a checkpoint does.
     """
 
+    driver = "scripted expert"  # what the panel says drives in robot mode
+
     def __init__(self, expert: ScriptedExpert) -> None:
         self.expert = expert
         self._replan = False
@@ -138,6 +140,8 @@ class ForecastPolicy:
     Besides acting, it can ``preview()``: refresh the forecast from the history while a human drives, so the
     operator sees the effect of a correction on the forecast before handing back (paper §1).
     """
+
+    driver = "forecast"
 
     def __init__(self, controller: Any) -> None:
         self.controller = controller
@@ -310,6 +314,7 @@ class SessionView:
     notice: str
     version: int  # increments on every change the UI should redraw
     asking_help: bool = False  # paused because the robot asked for help (SessionConfig.ask_for_help)
+    driver: str = "forecast"  # who drives in robot mode: the forecast, or the scripted expert standing in
 
 
 # ---- the journal of the episode in flight --------------------------------------------------------------------
@@ -606,7 +611,9 @@ class TeleopSession:
             if client_id == self.controller:
                 self.controller = self._clients[0] if self._clients else None
                 self.paused = True
-                self.pause_reason = "the controlling browser disconnected; holding pose"
+                self.pause_reason = (
+                    "the controlling browser disconnected; holding pose. Resume (space) or Take over (T) to go on"
+                )
                 self.notice = self.pause_reason
                 self._changed()
             return self.controller
@@ -615,17 +622,20 @@ class TeleopSession:
         """Switch to human control; the target starts at the current end-effector pose, so nothing jumps."""
         with self._lock:
             self._require_control(client_id, "take over")
-            if self.mode is Mode.HUMAN:
+            was_human = self.mode is Mode.HUMAN
+            if was_human and not self.paused:
                 return
             hold = self.task.hold_action()
             self._target = hold[:7].copy()
             self._human_goal = hold[:7].copy()
             self._gripper_cmd = float(hold[7])
-            self.mode = Mode.HUMAN
-            self._takeovers += 1
-            if self.asking_help:  # answering the robot's request: the human drives at once
-                self.asking_help = False
-                self.paused, self.pause_reason = False, ""
+            if not was_human:  # else: a held human episode (its driver's tab closed), picked up where it stands
+                self.mode = Mode.HUMAN
+                self._takeovers += 1
+            # Taking over means driving now, whatever held the arm (a pause, a disconnect, a request for help):
+            # in human mode the arm only follows the person's target, which starts where the hand is.
+            self.asking_help = False
+            self.paused, self.pause_reason = False, ""
             self.notice = "you have control: drag the gizmo, toggle the gripper, then hand back"
             self._changed()
 
@@ -849,6 +859,7 @@ class TeleopSession:
                 notice=self.notice,
                 version=self._version,
                 asking_help=self.asking_help,
+                driver=str(getattr(self.policy, "driver", "forecast")),
             )
 
     def read_sim(self, fn: Callable[[Any, Any], Any]) -> Any:

@@ -43,15 +43,17 @@ class AppConfig:
     """Task to collect demonstrations of (see `assistive-teleop tasks`)."""
     checkpoint: Path | None = None
     """Forecaster checkpoint directory; default: the shipped checkpoints/cpu/<task>/ of the repository."""
-    out: Path = Path("collected.hdf5")
-    """Episode store the demonstrations are appended to (created if missing)."""
+    out: Path | None = None
+    """Episode store the demonstrations are appended to (created if missing); default collected_<task>.hdf5."""
     host: str = "127.0.0.1"
     """Interface to listen on. The default keeps the app private to this machine."""
     port: int = 8080
+    """Port to serve the page on."""
     robot: Literal["forecast", "expert"] = "forecast"
     """Who drives in robot mode: the forecaster (the paper's system) or the scripted expert (no checkpoint)."""
-    seed: int = 0
-    """Scene of the first episode; each next scene is seed + 1."""
+    seed: int | None = None
+    """Scene of the first episode; each next scene is seed + 1. Default: the scene after the last one of this task
+    in --out (0 for a new store), so a new session does not record the same scenes again."""
     t_execute: int = spec.T_EXECUTE
     """Forecast actions executed per forward pass (T_e, paper §4.2)."""
     uncertainty: bool = False
@@ -66,7 +68,7 @@ class AppConfig:
 def _mode_text(v: SessionView) -> str:
     if v.paused:
         return f"**HELD** — {v.pause_reason}"
-    return "**ROBOT** (forecast driving)" if v.mode is Mode.ROBOT else "**HUMAN** (you are driving)"
+    return f"**ROBOT** ({v.driver} driving)" if v.mode is Mode.ROBOT else "**HUMAN** (you are driving)"
 
 
 def panel_markdown(v: SessionView) -> str:
@@ -263,7 +265,7 @@ class TeleopApp:
         if text != self.status.content:
             self.status.content = text
         human = v.mode is Mode.HUMAN
-        self.b_take.disabled = human
+        self.b_take.disabled = human and not v.paused  # a held human episode can be taken over again
         self.b_back.disabled = not human
         self.b_grip.disabled = not human
         self.b_grip.label = f"Gripper: {'open' if v.gripper_cmd >= 0.5 else 'close'} (G)"
@@ -300,6 +302,16 @@ class TeleopApp:
         self.server.stop()
 
 
+def first_new_seed(store_path: Path, task: str) -> int:
+    """The scene after the last one of ``task`` stored in ``store_path`` (0 if none, or no store yet)."""
+    from assistive_teleop.data.store import EpisodeStore
+
+    if not store_path.exists():
+        return 0
+    with EpisodeStore.open(store_path) as store:
+        return max([s for s in store.seeds(task) if s >= 0], default=-1) + 1
+
+
 def run_app(config: AppConfig, serve_for: float | None = None) -> None:
     """Build everything from ``config`` and serve until Ctrl-C (or for ``serve_for`` seconds)."""
     from assistive_teleop.data.store import EpisodeStore
@@ -318,17 +330,25 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
             task=config.task,
             uncertainty=config.uncertainty or config.ask_for_help is not None,
         )  # fails early
-    else:
-        policy = ExpertPolicy(make_expert(config.task, config.seed))
-    task = make_task(config.task, config.seed)
-    config.out.parent.mkdir(parents=True, exist_ok=True)
-    with EpisodeStore.open(config.out, "a", env_args=task.env_args()) as store:
+    out = config.out if config.out is not None else Path(f"collected_{config.task}.hdf5")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    seed = config.seed if config.seed is not None else first_new_seed(out, config.task)
+    task = make_task(config.task, seed)
+    if config.robot == "expert":
+        policy = ExpertPolicy(make_expert(config.task, seed))
+    with EpisodeStore.open(out, "a", env_args=task.env_args()) as store:
+        started_for = store.env_args.get("env_name")
+        if started_for not in (None, task.env_args()["env_name"]):
+            print(f"warning: {out} was started for robosuite env {started_for}; {config.task} episodes join it "
+                  "(each keeps its task); pass --out to keep tasks in separate files", flush=True)  # fmt: skip
         ask = None if config.ask_for_help is None else AskForHelp(config.ask_for_help)
-        session = TeleopSession(task, policy, store, config.out, SessionConfig(seed=config.seed, ask_for_help=ask))
+        session = TeleopSession(task, policy, store, out, SessionConfig(seed=seed, ask_for_help=ask))
         app = TeleopApp(session, config.host, config.port).start()
-        print(f"Assistive Tele-op: open {app.url} (episodes go to {config.out}); Ctrl-C to quit", flush=True)
+        print(
+            f"Assistive Tele-op: open {app.url} (episodes go to {out}, from scene {seed}); Ctrl-C to quit", flush=True
+        )
         if session.recovered:
-            print(f"recovered an interrupted episode into {config.out} as {session.recovered}", flush=True)
+            print(f"recovered an interrupted episode into {out} as {session.recovered}", flush=True)
         try:
             t_end = None if serve_for is None else time.monotonic() + serve_for
             while t_end is None or time.monotonic() < t_end:
@@ -341,7 +361,7 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
             app.stop()
             session.close()  # the episode in flight stays journalled: the next start recovers it
     task.close()
-    print(f"stopped; {session.saved} episodes saved to {config.out}", flush=True)
+    print(f"stopped; {session.saved} episodes saved to {out}", flush=True)
     if config.finetune_after is not None and config.robot == "forecast":
         from assistive_teleop.teleop.session import default_checkpoint
         from assistive_teleop.train.command import finetune_collected
@@ -349,5 +369,5 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
         ckpt = Path(config.checkpoint) if config.checkpoint is not None else default_checkpoint(config.task)
         if (ckpt / "best" / "config.json").is_file():
             ckpt = ckpt / "best"
-        best = finetune_collected(ckpt, config.out, config.finetune_after, t_execute=config.t_execute)
+        best = finetune_collected(ckpt, out, config.finetune_after, t_execute=config.t_execute)
         print(f"next session: assistive-teleop teleop --task {config.task} --checkpoint {best}", flush=True)

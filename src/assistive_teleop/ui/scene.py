@@ -318,7 +318,17 @@ class ForecastOverlay:
         )
 
     def set_past(self, points: FloatArray) -> None:
-        self.past = self._line(self.past, "executed", points, EXECUTED_COLOR)
+        """Draw the executed path. It is kept at a fixed number of segments (padded with zero-length ones at
+        its end, doubled when outgrown), so a new episode's short path updates the same line in place: removing
+        the old line and adding a new one under the same name left the last episode's path on screen."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if len(points) == 0:
+            return
+        capacity = max(64, len(self.past.points) + 1 if self.past is not None else 0)
+        while capacity < len(points):
+            capacity *= 2
+        padded = np.concatenate([points, np.repeat(points[-1:], capacity - len(points), axis=0)])
+        self.past = self._line(self.past, "executed", padded, EXECUTED_COLOR)
 
     def set_forecast(
         self,
