@@ -131,8 +131,17 @@ def test_step_weights_drop_the_robot_steps_before_each_take_over_and_weigh_up_th
     np.testing.assert_array_equal(step_weights(np.full(50, D, np.int8), cfg), 1.0)
     only_people = step_weights(mode, StepWeights(human=2.0, robot=0.0))
     np.testing.assert_array_equal(only_people, np.where(mode == H, 2.0, 0.0))
+    # Only the first 0.2 s (4 steps) of each intervention: the rest of the 10-step one weighs 0.
+    nudged = step_weights(mode, dataclasses.replace(cfg, nudge_s=0.2))
+    np.testing.assert_array_equal(nudged[30:34], 3.0)
+    np.testing.assert_array_equal(nudged[34:40], 0.0)
+    np.testing.assert_array_equal(nudged[44:48], 3.0)
+    np.testing.assert_array_equal(nudged[48], 0.0)
+    np.testing.assert_array_equal(np.delete(nudged, np.r_[34:40, 48]), np.delete(w, np.r_[34:40, 48]))
     with pytest.raises(ConfigError):
         StepWeights(human=-1.0)
+    with pytest.raises(ConfigError):
+        StepWeights(nudge_s=-1.0)
 
 
 def _assisted(seed: int) -> Episode:

@@ -64,6 +64,10 @@ class StepWeights:
     step of an assisted episode: 0 learns where the collected episodes went (their states) but not the
     actions the robot was commanded there.
 
+    ``nudge_s`` (0: off): only the first ``nudge_s`` seconds of each intervention are learned; later human steps
+    weigh 0. A long intervention is the person doing the task over from wherever the robot left it; its first
+    seconds are the correction of what the robot did wrong.
+
     ``stop_at_ignored``: a window's future counts only up to its first real step of weight 0. What follows a
     step that is not learned from (the behaviour the person stepped in to stop) happened because of it, and a
     forecast made before it should not learn it: without this, a window whose past ends before a stall learns
@@ -78,9 +82,12 @@ class StepWeights:
     control_hz: float = 20.0
     stop_at_ignored: bool = False
     collected_action: float = 1.0
+    nudge_s: float = 0.0
 
     def __post_init__(self) -> None:
-        low = min(self.human, self.robot, self.pre_intervention_s, self.collected_gripper, self.collected_action)
+        low = min(
+            self.human, self.robot, self.pre_intervention_s, self.collected_gripper, self.collected_action, self.nudge_s
+        )
         if low < 0 or self.control_hz <= 0:
             raise ConfigError(f"StepWeights must be non-negative (control_hz positive), got {self}")
 
@@ -93,11 +100,19 @@ def step_weights(action_mode: NDArray[np.integer], cfg: StepWeights) -> NDArray[
     w[mode == spec.ActionMode.HUMAN] = cfg.human
     pre = round(cfg.pre_intervention_s * cfg.control_hz)
     takeovers = np.flatnonzero((mode[1:] == spec.ActionMode.HUMAN) & (mode[:-1] == spec.ActionMode.ROBOT)) + 1
+    nudge = round(cfg.nudge_s * cfg.control_hz)
+    starts = np.flatnonzero((mode == spec.ActionMode.HUMAN) & (np.r_[spec.ActionMode.ROBOT, mode[:-1]] != mode))
     for t in takeovers:
         lo = t
         while lo > 0 and t - lo < pre and mode[lo - 1] == spec.ActionMode.ROBOT:
             lo -= 1
         w[lo:t] = 0.0
+    if nudge > 0:
+        for t in starts:  # every run of human steps, a take-over or an episode that starts with the person
+            end = t
+            while end < len(mode) and mode[end] == spec.ActionMode.HUMAN:
+                end += 1
+            w[t + nudge : end] = 0.0
     return w
 
 

@@ -40,6 +40,8 @@ class _SharedOptions:
     """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
     pre_intervention_s: float = 10.0
     """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
+    nudge_s: float = 0.0
+    """Learn only the first this many seconds of each intervention; later human steps weigh 0 (0: all of them)."""
     robot_weight: float = 1.0
     """Loss weight of the robot's own steps in assisted episodes (0: learn from demos and interventions only)."""
     collected_gripper_weight: float = 1.0
@@ -226,6 +228,7 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
         collected_gripper=cmd.collected_gripper_weight,
         stop_at_ignored=cmd.stop_at_ignored,
         collected_action=cmd.collected_action_weight,
+        nudge_s=cmd.nudge_s,
     )
     preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor, pad_start=cmd.pad_start)
     if cmd.past_range is not None:
