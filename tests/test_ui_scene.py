@@ -136,3 +136,19 @@ def test_spacemouse_reports_and_absence() -> None:
     np.testing.assert_allclose(state, [1.0, -0.5, 0, 0, 0, 1.0])
     assert parse_spacemouse_report(bytes([3, 2]), state) == 2
     assert open_spacemouse(session=None) is None  # no hid module or no device here: the app runs without
+
+
+def test_framing_keeps_the_scene_in_view_and_left_of_the_panel() -> None:
+    from assistive_teleop.ui.scene import framing
+
+    # The drinking scene: the hand at its start, the cup, and the figure's mouth far out in +y.
+    pts = np.array([[-0.10, 0.02, 1.00], [0.04, 0.10, 0.98], [0.00, 0.57, 1.06]])
+    position, look_at = framing(pts)
+    forward = (look_at - position) / np.linalg.norm(look_at - position)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    rel = pts - position
+    depth, across = rel @ forward, rel @ right
+    assert np.all(depth > 0.5)  # in front of the camera, not inside the scene
+    assert np.all(np.abs(across / depth) < np.tan(np.radians(35)))  # within the view
+    assert np.mean(across / depth) < -0.05  # left of the view's centre: clear of the panel on the right

@@ -27,7 +27,7 @@ from assistive_teleop import spec
 from assistive_teleop.errors import AssistiveTeleopError, ConfigError, TeleopInputError
 from assistive_teleop.teleop.devices import SpaceMouseInput, gizmo_pose, open_spacemouse
 from assistive_teleop.teleop.session import ControlLoop, Mode, SessionView, TeleopSession
-from assistive_teleop.ui.scene import ForecastOverlay, MujocoScene, TargetGhost, body_poses, wxyz
+from assistive_teleop.ui.scene import ForecastOverlay, MujocoScene, TargetGhost, body_poses, framing, wxyz
 
 __all__ = ["AppConfig", "TeleopApp", "panel_markdown", "run_app"]
 
@@ -129,8 +129,10 @@ class TeleopApp:
         s.set_up_direction("+z")
         s.configure_default_lights(enabled=True, cast_shadow=self.shadows)  # shadows cost software WebGL dearly
         s.add_grid("/grid", width=4.0, height=4.0, cell_size=0.1, position=(0.0, 0.0, 0.001), visible=False)
-        self.server.initial_camera.position = (0.62, -0.66, 1.22)
-        self.server.initial_camera.look_at = (0.0, 0.0, 0.88)
+        task = self.session.task
+        position, look_at = framing(np.vstack([task.ee_pose()[None, :3], task.entity_poses()[:, :3]]))
+        self.server.initial_camera.position = tuple(position)
+        self.server.initial_camera.look_at = tuple(look_at)
         self.mj = self.session.read_sim(lambda m, d: MujocoScene(s, m))
         v = self.session.view()
         self.ghost = self.session.read_sim(lambda m, d: TargetGhost(s, m, d, self.session.task.ee_pose()))

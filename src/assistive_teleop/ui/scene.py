@@ -292,6 +292,23 @@ def _tube(points: FloatArray, radii: FloatArray, sides: int = 10) -> tuple[NDArr
     return verts.reshape(-1, 3).astype(np.float32), faces.astype(np.uint32)
 
 
+def framing(points: NDArray[np.floating], panel_share: float = 0.3) -> tuple[FloatArray, FloatArray]:
+    """Initial camera (position, look_at) that shows every point of a scene (N, 3): the robot's hand and the
+    task's objects. Seen from the front right and above, as the stack table is; far enough for the scene's
+    extent; and aimed ``panel_share`` of the view to the right of the scene's centre, so that the scene sits
+    clear of the control panel, which covers the right of the page."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = (lo + hi) / 2
+    direction = np.array([0.62, -0.66, 0.34])
+    direction /= np.linalg.norm(direction)
+    distance = max(1.0, 1.6 * float(np.linalg.norm(hi - lo)))
+    right = np.cross(-direction, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    look_at = centre + right * panel_share * 0.5 * distance
+    return look_at + direction * distance, look_at
+
+
 class ForecastOverlay:
     """The executed path (yellow), the forecast (blue) with its gripper close/open marks and spread tube."""
 
