@@ -288,7 +288,8 @@ def test_eval_writes_every_output_with_the_right_columns(tmp_path, tiny_checkpoi
     assert summary["average"]["manual"]["success_rate"] == 1.0
 
 
-def test_an_episode_the_simulator_breaks_counts_as_failed_and_the_next_one_runs() -> None:
+def test_an_episode_the_simulator_breaks_counts_as_failed_and_the_next_one_runs(tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT in the working directory
     harness._task.cache_clear()
     harness._task("stack").env.sim.model.opt.gravity[:] = np.nan  # this worker's physics diverges at once
     broken = run_job(Job("stack", "manual", 3000000, None))
