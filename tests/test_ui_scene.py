@@ -152,3 +152,12 @@ def test_framing_keeps_the_scene_in_view_and_left_of_the_panel() -> None:
     assert np.all(depth > 0.5)  # in front of the camera, not inside the scene
     assert np.all(np.abs(across / depth) < np.tan(np.radians(35)))  # within the view
     assert np.mean(across / depth) < -0.05  # left of the view's centre: clear of the panel on the right
+
+
+def test_the_app_offers_exactly_the_tasks_there_are() -> None:
+    from typing import get_args
+
+    from assistive_teleop.sim import TASK_NAMES
+    from assistive_teleop.ui.app import TaskName
+
+    assert get_args(TaskName) == TASK_NAMES

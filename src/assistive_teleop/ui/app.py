@@ -35,12 +35,19 @@ log = logging.getLogger(__name__)
 GIZMO_SCALE = 0.18  # m: size of the target gizmo
 
 
+# The task names, spelled out so that --help lists them and tyro refuses others (a test checks them against
+# sim.TASK_NAMES; importing the simulator here would make --help slow).
+TaskName = Literal[
+    "pick_place", "stack", "nut_round", "kit_hexagon", "drawer_open", "bowl_in_drawer", "itch_scratch", "drinking"
+]
+
+
 @dataclass(frozen=True)
 class AppConfig:
     """Start the Assistive Tele-op app in the browser (open http://HOST:PORT)."""
 
-    task: str = "stack"
-    """Task to collect demonstrations of (see `assistive-teleop tasks`)."""
+    task: TaskName = "stack"
+    """Task to collect demonstrations of (`assistive-teleop tasks` describes them)."""
     checkpoint: Path | None = None
     """Forecaster checkpoint directory; default: the shipped checkpoints/cpu/<task>/ of the repository."""
     out: Path | None = None
