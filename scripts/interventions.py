@@ -17,19 +17,10 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from assistive_teleop import spec
 from assistive_teleop.data.store import EpisodeStore
+from assistive_teleop.data.windows import human_runs
 from assistive_teleop.experts import make_expert
 from assistive_teleop.sim import make_task
-
-
-def interventions(action_mode: np.ndarray) -> list[tuple[int, int]]:
-    """(first step, length) of each run of human steps."""
-    human = np.asarray(action_mode) == spec.ActionMode.HUMAN
-    edges = np.flatnonzero(np.diff(np.r_[0, human.astype(np.int8), 0]))
-    return [(int(a), int(b - a)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
 def main() -> None:
@@ -46,7 +37,7 @@ def main() -> None:
                 tasks[ep.task] = make_task(ep.task, max(ep.seed, 0))
             task = tasks[ep.task]
             task.reset(max(ep.seed, 0))
-            for start, length in interventions(ep.action_mode):
+            for start, length in human_runs(ep.action_mode):
                 task.set_sim_state(ep.sim_states[start])
                 plan = make_expert(ep.task, 0).plan(task)
                 rows.append({"episode": name, "start": start, "steps": length, "success": ep.success,

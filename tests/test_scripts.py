@@ -96,13 +96,3 @@ def test_operator_flags_tells_a_flag_in_the_executed_part_from_one_beyond_the_re
     f.actions[:, :3] = np.arange(150)[:, None] * np.array([0.001, 0.0, 0.0])  # moving along x, 1 mm per step
     assert grasp_error(f, [0.015, 0.0, 0.01]) == [0.005, 0.0, -0.01]  # closes at x = 0.020
     assert grasp_error(forecast(None), [0.0, 0.0, 0.0]) is None
-
-
-def test_interventions_finds_each_run_of_human_steps() -> None:
-    interventions = _script("interventions").interventions
-
-    R, H, D = spec.ActionMode.ROBOT, spec.ActionMode.HUMAN, spec.ActionMode.DEMO
-    mode = np.array([R] * 5 + [H] * 3 + [R] * 2 + [H] * 4, dtype=np.int8)
-    assert interventions(mode) == [(5, 3), (10, 4)]
-    assert interventions(np.array([H, H, R], dtype=np.int8)) == [(0, 2)]
-    assert interventions(np.full(6, D, dtype=np.int8)) == []

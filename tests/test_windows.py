@@ -238,3 +238,13 @@ def test_forecast_anchored_windows_start_where_a_rollout_would() -> None:
     assert np.any((uniform.start > 0) & (uniform.past_len < 30))
     with pytest.raises(ConfigError, match="anchor"):
         WindowSampler([ep], 64, (10, 30), RES, NTOK, anchor="middle")  # type: ignore[arg-type]
+
+
+def test_human_runs_finds_each_intervention() -> None:
+    from assistive_teleop.data.windows import human_runs as interventions
+
+    R, H, D = spec.ActionMode.ROBOT, spec.ActionMode.HUMAN, spec.ActionMode.DEMO
+    mode = np.array([R] * 5 + [H] * 3 + [R] * 2 + [H] * 4, dtype=np.int8)
+    assert interventions(mode) == [(5, 3), (10, 4)]
+    assert interventions(np.array([H, H, R], dtype=np.int8)) == [(0, 2)]
+    assert interventions(np.full(6, D, dtype=np.int8)) == []

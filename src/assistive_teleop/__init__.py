@@ -8,7 +8,7 @@ __all__ = ["AssistiveTeleopError", "__version__"]
 __version__ = "0.1.0"
 
 # robosuite warns at import about parts this project never uses (a private macro file, the optional
-# robosuite_models robots, GR1's whole-body IK); a new user reads them as failures. Those four lines only
+# robosuite_models robots, GR1's whole-body IK); a new user reads them as failures. Those lines only
 # are dropped; every other robosuite message passes.
 _ROBOSUITE_IMPORT_NOISE = (
     "No private macro file found",

@@ -92,6 +92,13 @@ class StepWeights:
             raise ConfigError(f"StepWeights must be non-negative (control_hz positive), got {self}")
 
 
+def human_runs(action_mode: NDArray[np.integer]) -> list[tuple[int, int]]:
+    """(first step, length) of each run of human steps (``ActionMode.HUMAN``): the interventions."""
+    human = np.asarray(action_mode) == spec.ActionMode.HUMAN
+    edges = np.flatnonzero(np.diff(np.r_[0, human.astype(np.int8), 0]))
+    return [(int(a), int(b - a)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
 def step_weights(action_mode: NDArray[np.integer], cfg: StepWeights) -> NDArray[np.float32]:
     """Per-step loss weights (T,) of one episode from its ``action_mode`` (see ``StepWeights``)."""
     mode = np.asarray(action_mode)
@@ -100,19 +107,15 @@ def step_weights(action_mode: NDArray[np.integer], cfg: StepWeights) -> NDArray[
     w[mode == spec.ActionMode.HUMAN] = cfg.human
     pre = round(cfg.pre_intervention_s * cfg.control_hz)
     takeovers = np.flatnonzero((mode[1:] == spec.ActionMode.HUMAN) & (mode[:-1] == spec.ActionMode.ROBOT)) + 1
-    nudge = round(cfg.nudge_s * cfg.control_hz)
-    starts = np.flatnonzero((mode == spec.ActionMode.HUMAN) & (np.r_[spec.ActionMode.ROBOT, mode[:-1]] != mode))
     for t in takeovers:
         lo = t
         while lo > 0 and t - lo < pre and mode[lo - 1] == spec.ActionMode.ROBOT:
             lo -= 1
         w[lo:t] = 0.0
+    nudge = round(cfg.nudge_s * cfg.control_hz)
     if nudge > 0:
-        for t in starts:  # every run of human steps, a take-over or an episode that starts with the person
-            end = t
-            while end < len(mode) and mode[end] == spec.ActionMode.HUMAN:
-                end += 1
-            w[t + nudge : end] = 0.0
+        for t, n in human_runs(mode):  # every run of human steps, a take-over or an episode that starts with one
+            w[t + nudge : t + n] = 0.0
     return w
 
 

@@ -97,6 +97,8 @@ class RobotPolicy(Protocol):
     def record(self, state: NDArray[np.floating], action: NDArray[np.floating]) -> None: ...
     def replan(self) -> None: ...
 
+    driver: str  # who drives, as the panel says: "forecast", "scripted expert"
+
     @property
     def last_forecast(self) -> Any: ...
 
@@ -859,7 +861,7 @@ class TeleopSession:
                 notice=self.notice,
                 version=self._version,
                 asking_help=self.asking_help,
-                driver=str(getattr(self.policy, "driver", "forecast")),
+                driver=self.policy.driver,
             )
 
     def read_sim(self, fn: Callable[[Any, Any], Any]) -> Any:
