@@ -25,7 +25,7 @@ from assistive_teleop.experts import make_expert
 from assistive_teleop.forecast import Forecaster
 from assistive_teleop.forecast.rollout import ForecastController
 from assistive_teleop.model.network import ForecastTransformer
-from assistive_teleop.sim import make_task
+from assistive_teleop.sim import Task, make_task
 from assistive_teleop.teleop.session import (
     ControlLoop,
     ExpertPolicy,
@@ -60,7 +60,7 @@ def _stats(x: list[float]) -> dict[str, float]:
     }
 
 
-def _run(task, policy: RobotPolicy, seconds: float) -> dict[str, object]:
+def _run(task: Task, policy: RobotPolicy, seconds: float) -> dict[str, object]:
     session = TeleopSession(task, policy, config=SessionConfig(seed=0, start_paused=False, auto_save=False))
     loop = ControlLoop(session).start()
     time.sleep(seconds / 3)
@@ -109,11 +109,11 @@ def main(args: Args) -> None:
     args.out.write_text(json.dumps(report, indent=2))
     print(f"{'configuration':<22} {'period p50':>11} {'p99':>8} {'max':>8} {'tick p50':>9} {'tick p99':>9} {'late':>6}")
     for name, r in results.items():
-        p, t = r["period"], r["tick"]
-        assert isinstance(p, dict) and isinstance(t, dict)
+        p, t, late = r["period"], r["tick"], r["fraction_late"]
+        assert isinstance(p, dict) and isinstance(t, dict) and isinstance(late, float)
         print(
             f"{name:<22} {p['p50_ms']:>9.1f}ms {p['p99_ms']:>6.1f}ms {p['max_ms']:>6.1f}ms "
-            f"{t['p50_ms']:>7.1f}ms {t['p99_ms']:>7.1f}ms {100 * float(r['fraction_late']):>5.1f}%"
+            f"{t['p50_ms']:>7.1f}ms {t['p99_ms']:>7.1f}ms {100 * late:>5.1f}%"
         )
     print(f"wrote {args.out}")
 

@@ -64,7 +64,8 @@ def forward_gflop(cfg: ModelConfig, T: int) -> float:
 
 def long_history(steps: int, seed: int = 0) -> tuple[History, np.ndarray, np.ndarray]:
     """A history of ``steps`` steps from synthetic episodes played back to back (EE path continuous enough)."""
-    states, actions = [], []
+    states: list[np.ndarray] = []
+    actions: list[np.ndarray] = []
     k = seed
     while sum(len(s) for s in states) < steps + 200:
         ep = synthetic_episode(k)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import time
 from collections.abc import Callable, Iterator
 
@@ -47,11 +48,15 @@ def paced_ms(f: Callable[[], object], iters: int = 40) -> tuple[float, float]:
 @contextlib.contextmanager
 def tanh_gelu() -> Iterator[None]:
     exact = F.gelu
-    network.F.gelu = lambda x: exact(x, approximate="tanh")  # type: ignore[assignment]
+
+    def gelu(x: torch.Tensor) -> torch.Tensor:
+        return exact(x, approximate="tanh")
+
+    network.F.gelu = gelu  # type: ignore[assignment]
     try:
         yield
     finally:
-        network.F.gelu = exact  # type: ignore[assignment]
+        network.F.gelu = exact
 
 
 def main() -> None:
@@ -74,7 +79,7 @@ def main() -> None:
         "tanh GELU": tanh_gelu,
     }
     for name, ctx in variants.items():
-        p50, p90 = paced_ms(lambda ctx=ctx: forward(ctx))
+        p50, p90 = paced_ms(functools.partial(forward, ctx))
         print(f"{name:40s} paced p50 {p50:6.2f} ms  p90 {p90:6.2f} ms")
     with profile(activities=[ProfilerActivity.CPU]) as prof:
         for _ in range(10):

@@ -35,13 +35,17 @@ class _LoggingController(ForecastController):
 
     def __init__(self, *a, rule: AskForHelp, **kw) -> None:  # type: ignore[no-untyped-def]
         super().__init__(*a, **kw)
-        self.rule, self.scores = rule, []
+        self.rule = rule
+        self.scores: list[float] = []
 
-    def forecast(self):  # type: ignore[no-untyped-def]
+    def forecast(self):
         fresh = self._forecast_is_stale()
         f = super().forecast()
         if fresh:
-            self.scores.append(self.rule.score(f))
+            score = self.rule.score(f)
+            if score is None:
+                raise RuntimeError("the forecast has no spread: load the forecaster with uncertainty=True")
+            self.scores.append(score)
         return f
 
 

@@ -10,6 +10,7 @@ autonomous rollouts on the same scenes. If success falls, the model uses the dis
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from pathlib import Path
 
@@ -41,7 +42,7 @@ def main() -> None:
     task = make_task(args.task, args.seeds[0])
     out = {}
     for offset in args.offsets:
-        fc.new_history = lambda offset=offset: OffsetHistory(offset)  # type: ignore[method-assign]
+        fc.new_history = functools.partial(OffsetHistory, offset)  # type: ignore[method-assign]
         wins = 0
         seeds = range(args.seeds[0], args.seeds[1] + 1)
         for seed in seeds:
