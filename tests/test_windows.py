@@ -140,8 +140,15 @@ def test_step_weights_drop_the_robot_steps_before_each_take_over_and_weigh_up_th
     np.testing.assert_array_equal(np.delete(nudged, np.r_[34:40, 48]), np.delete(w, np.r_[34:40, 48]))
     with pytest.raises(ConfigError):
         StepWeights(human=-1.0)
+    # Only the interventions of at most 0.25 s (5 steps): the 10-step one weighs 0 in full, the 5-step one not.
+    short = step_weights(mode, dataclasses.replace(cfg, max_intervention_s=0.25))
+    np.testing.assert_array_equal(short[30:40], 0.0)
+    np.testing.assert_array_equal(short[44:49], 3.0)
+    np.testing.assert_array_equal(np.delete(short, np.r_[30:40]), np.delete(w, np.r_[30:40]))
     with pytest.raises(ConfigError):
         StepWeights(nudge_s=-1.0)
+    with pytest.raises(ConfigError):
+        StepWeights(max_intervention_s=-1.0)
 
 
 def _assisted(seed: int) -> Episode:

@@ -68,6 +68,11 @@ class StepWeights:
     weigh 0. A long intervention is the person doing the task over from wherever the robot left it; its first
     seconds are the correction of what the robot did wrong.
 
+    ``max_intervention_s`` (0: off): an intervention longer than this weighs 0 in full; only the short ones are
+    learned. In stack, most of the person's steps were a few long interventions that did the whole task over
+    after the robot dropped or missed the block, and the short ones finished a placement the robot hovered over
+    (results/cpu/continual_v13/).
+
     ``stop_at_ignored``: a window's future counts only up to its first real step of weight 0. What follows a
     step that is not learned from (the behaviour the person stepped in to stop) happened because of it, and a
     forecast made before it should not learn it: without this, a window whose past ends before a stall learns
@@ -83,10 +88,17 @@ class StepWeights:
     stop_at_ignored: bool = False
     collected_action: float = 1.0
     nudge_s: float = 0.0
+    max_intervention_s: float = 0.0
 
     def __post_init__(self) -> None:
         low = min(
-            self.human, self.robot, self.pre_intervention_s, self.collected_gripper, self.collected_action, self.nudge_s
+            self.human,
+            self.robot,
+            self.pre_intervention_s,
+            self.collected_gripper,
+            self.collected_action,
+            self.nudge_s,
+            self.max_intervention_s,
         )
         if low < 0 or self.control_hz <= 0:
             raise ConfigError(f"StepWeights must be non-negative (control_hz positive), got {self}")
@@ -113,9 +125,12 @@ def step_weights(action_mode: NDArray[np.integer], cfg: StepWeights) -> NDArray[
             lo -= 1
         w[lo:t] = 0.0
     nudge = round(cfg.nudge_s * cfg.control_hz)
-    if nudge > 0:
-        for t, n in human_runs(mode):  # every run of human steps, a take-over or an episode that starts with one
+    longest = round(cfg.max_intervention_s * cfg.control_hz)
+    for t, n in human_runs(mode):  # every run of human steps, a take-over or an episode that starts with one
+        if nudge > 0:
             w[t + nudge : t + n] = 0.0
+        if longest > 0 and n > longest:
+            w[t : t + n] = 0.0
     return w
 
 

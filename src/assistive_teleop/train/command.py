@@ -42,6 +42,8 @@ class _SharedOptions:
     """Seconds of robot control before each take-over that get weight 0 (the behaviour that was corrected)."""
     nudge_s: float = 0.0
     """Learn only the first this many seconds of each intervention; later human steps weigh 0 (0: all of them)."""
+    max_intervention_s: float = 0.0
+    """Learn only the interventions no longer than this many seconds; a longer one weighs 0 in full (0: all)."""
     robot_weight: float = 1.0
     """Loss weight of the robot's own steps in assisted episodes (0: learn from demos and interventions only)."""
     collected_gripper_weight: float = 1.0
@@ -229,6 +231,7 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
         stop_at_ignored=cmd.stop_at_ignored,
         collected_action=cmd.collected_action_weight,
         nudge_s=cmd.nudge_s,
+        max_intervention_s=cmd.max_intervention_s,
     )
     preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor, pad_start=cmd.pad_start)
     if cmd.past_range is not None:
