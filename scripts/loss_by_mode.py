@@ -4,11 +4,14 @@ Used to find out why fine-tuning on assisted episodes hurt (results/cpu/continua
 fits its demonstrations may still disagree with what the person did in the collected episodes, and with its
 own executed steps.
 
-    .venv/bin/python scripts/loss_by_mode.py CKPT STORE.hdf5 [STORE2.hdf5 ...] [--windows 256] [--json OUT]
+    .venv/bin/python scripts/loss_by_mode.py CKPT STORE.hdf5 [STORE2.hdf5 ...] [--windows 256] [--json OUT] \
+        [--takeover-context N]
 
 For each store (its train split): the terms over every future step, then over the robot's steps only and the
 human's steps only (demonstration steps always count, so a store of demonstrations gives the same three
-rows). Same windows (seed 0) for every checkpoint.
+rows). Same windows (seed 0) for every checkpoint. ``--takeover-context N`` cuts each assisted episode to start N
+steps before its first take-over, as ``finetune --takeover-context N`` does (N = 0: the windows' pasts hold no
+robot step before the take-over).
 """
 
 from __future__ import annotations
@@ -16,12 +19,13 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import torch
 
-from assistive_teleop.data.store import EpisodeStore
 from assistive_teleop.data.windows import StepWeights
 from assistive_teleop.train.checkpoint import load_checkpoint
+from assistive_teleop.train.command import load_episodes
 from assistive_teleop.train.loop import _fixed_windows, evaluate
 from assistive_teleop.train.presets import get_preset
 
@@ -38,14 +42,14 @@ def main() -> None:
     p.add_argument("stores", nargs="+")
     p.add_argument("--windows", type=int, default=256)
     p.add_argument("--json", default=None)
+    p.add_argument("--takeover-context", type=int, default=None)
     args = p.parse_args()
     torch.set_num_threads(1)
     model = load_checkpoint(args.checkpoint).model
     base = get_preset("cpu")
     out: dict[str, dict[str, dict[str, float]]] = {}
     for path in args.stores:
-        with EpisodeStore.open(path) as store:
-            episodes = list(store.episodes("train"))
+        episodes, _ = load_episodes((Path(path),), takeover_context=args.takeover_context)
         out[path] = {}
         for name, weights in ONLY.items():
             preset = replace(base, step_weights=weights)
@@ -57,7 +61,8 @@ def main() -> None:
             print(f"{path} [{name} steps] " + " ".join(f"{k}={v:.3f}" for k, v in terms.items()))
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"checkpoint": args.checkpoint, "windows": args.windows, "stores": out}, f, indent=1)
+            record = {"checkpoint": args.checkpoint, "windows": args.windows, "takeover_context": args.takeover_context}
+            json.dump({**record, "stores": out}, f, indent=1)
 
 
 if __name__ == "__main__":
