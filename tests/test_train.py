@@ -306,9 +306,7 @@ def test_schedules_decay_warm_up_and_fine_tuning_rates() -> None:
         finetune_preset(CPU, lr=0.0)
 
 
-def test_finetune_collected_learns_the_corrections_cut_before_the_takeover(
-    tmp_path: Path, tiny_checkpoint: Path
-) -> None:
+def test_finetune_collected_learns_the_corrections_cut_at_the_takeover(tmp_path: Path, tiny_checkpoint: Path) -> None:
     from assistive_teleop.cli import main
     from assistive_teleop.data.store import EpisodeStore
     from assistive_teleop.train.command import COLLECTED_TAKEOVER_CONTEXT, finetune_collected
@@ -327,8 +325,9 @@ def test_finetune_collected_learns_the_corrections_cut_before_the_takeover(
             for ep in eps:
                 st.append(ep)
     main(["train", "--preset", "cpu", "--data", str(demos), "--out", str(tmp_path / "run"), "--steps", "1"])
-    best = finetune_collected(tmp_path / "run" / "best", collected, minutes=0.03, out=tmp_path / "ft")
-    rec = json.loads((best / "config.json").read_text())["training"]
+    new = finetune_collected(tmp_path / "run" / "best", collected, minutes=0.03, out=tmp_path / "ft")
+    assert new == tmp_path / "ft" / "last"  # the final weights, as every round in results/ was measured
+    rec = json.loads((new / "config.json").read_text())["training"]
     assert [d["path"] for d in rec["data"]] == [str(collected), str(demos)]
     assert rec["init"] == str(tmp_path / "run" / "best") and rec["preset"] == "cpu-finetune"
     assert f"--takeover-context {COLLECTED_TAKEOVER_CONTEXT}" in rec["command"]
@@ -379,21 +378,21 @@ def test_finetune_collected_keeps_the_old_model_when_the_new_one_solves_fewer_sc
     kept = command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft", check_episodes=1)
     check = json.loads((tmp_path / "ft" / "rollout_check.json").read_text())
     assert check["tasks"] == ["stack"] and check["seeds"] == [command.COLLECTED_CHECK_SEED] * 2
-    assert check["before"] == str(old) and check["after"] == str(tmp_path / "ft" / "best")
+    assert check["before"] == str(old) and check["after"] == str(tmp_path / "ft" / "last")
     assert (
         kept
         == Path(check["kept"])
-        == (tmp_path / "ft" / "best" if check["success_after"] >= check["success_before"] else old)
+        == (tmp_path / "ft" / "last" if check["success_after"] >= check["success_before"] else old)
     )
     with pytest.raises(ConfigError, match="at least 1 episode"):
         command.rollout_check(old, old, ["stack"], 0)
     # A new model that solves fewer scenes is not used; the old checkpoint is returned and the new one stays.
     monkeypatch.setattr(command, "rollout_check", lambda b, a, t, n, te: {"success_before": 0.6, "success_after": 0.2})
     assert command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft2", check_episodes=1) == old
-    assert (tmp_path / "ft2" / "best" / "config.json").is_file()
+    assert (tmp_path / "ft2" / "last" / "config.json").is_file()
     monkeypatch.setattr(command, "rollout_check", lambda b, a, t, n, te: {"success_before": 0.6, "success_after": 0.6})
     assert command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft3", check_episodes=1) == (
-        tmp_path / "ft3" / "best"
+        tmp_path / "ft3" / "last"
     )
 
 

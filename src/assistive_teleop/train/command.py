@@ -295,9 +295,11 @@ def run_finetune(cmd: FinetuneCommand) -> TrainResult:
     return _run(cmd)
 
 
-COLLECTED_TAKEOVER_CONTEXT = 60
+COLLECTED_TAKEOVER_CONTEXT = 0
 """Steps of robot control kept before the first take-over of each collected episode when the app fine-tunes
-between sessions (``finetune_collected``): 3 s at 20 Hz (results/cpu/continual_v9/, continual_v10/)."""
+between sessions (``finetune_collected``). 0: a training window's past never holds the robot's steps before the
+take-over, only the person's. With 60 steps (3 s) of the robot's past the same round broke a good stack model
+(auto 0.70 -> 0.00-0.02); cut at the take-over it raised it to 0.88-0.92 (results/cpu/continual_v14/)."""
 
 
 COLLECTED_CHECK_SEED = 3_000_000
@@ -351,18 +353,19 @@ def finetune_collected(
 ) -> Path:
     """Continual learning between app sessions: fine-tune ``checkpoint`` on the person's corrections in ``collected``.
 
-    Each assisted episode is cut to start ``COLLECTED_TAKEOVER_CONTEXT`` steps before its first take-over,
-    episodes without one are dropped, and only the person's steps are learned (robot steps weigh 0). Learned
-    whole with default weights, the same episodes taught the model the corrections' late times and collapsed it
-    (stack: 0.60 -> 0.05; results/cpu/continual_v8/). Of the recipes compared from one start model with three
-    training seeds each (results/cpu/continual_v10/), this one kept assistive success highest (0.87, against 0.74
-    for whole episodes in rollout-shaped windows), but no recipe beat as much fine-tuning on the demonstrations
-    alone. From a stronger start model (0.70) it broke the model (0.00 and 0.02, 2 seeds;
-    results/cpu/continual_v12/), hence the rollout check at the end. The model's own training data join in
-    where those files exist here (so it does not forget them). The run uses the checkpoint's preset and
-    ``minutes`` of training; it returns the new checkpoint (``<out>/best``; ``out`` defaults to
-    ``<collected>_finetuned_<time>`` beside the store), or ``checkpoint`` itself when the collected episodes
-    hold no take-over to learn from. ``seed``: the training seed (batches, dropout).
+    Each assisted episode is cut at its first take-over (``COLLECTED_TAKEOVER_CONTEXT``), episodes without one
+    are dropped, and only the person's steps are learned (robot steps weigh 0): each correction becomes a
+    demonstration that starts where the person took over. Learned whole with default weights, the same episodes
+    taught the model the corrections' late times and collapsed it (stack: 0.60 -> 0.05;
+    results/cpu/continual_v8/); cut 60 steps before the take-over, with the robot's past in the windows, they
+    broke a good model (0.70 -> 0.00 and 0.02; results/cpu/continual_v12/); cut at the take-over they raised it
+    to 0.88-0.92 (results/cpu/continual_v14/). The rollout check at the end stays as a guard. The model's own
+    training data join in where those files exist here (so it does not forget them). The run uses the
+    checkpoint's preset and ``minutes`` of training; it returns the new checkpoint (``<out>/last``, the final
+    weights: every round above was measured on them, and the validation-picked ``best/`` of one such run was 3x
+    worse in closed loop, results/cpu/continual_v12/; ``out`` defaults to ``<collected>_finetuned_<time>`` beside
+    the store), or ``checkpoint`` itself when the collected episodes hold no take-over to learn from. ``seed``:
+    the training seed (batches, dropout).
 
     Then both models drive ``check_episodes`` dev scenes of each collected task alone (``rollout_check``; 0
     skips it; ``t_execute``: actions per forecast, as the app runs), and the new one is returned only if it
@@ -412,7 +415,7 @@ def finetune_collected(
         seed=seed,
     )  # fmt: skip
     run_finetune(cmd)
-    new = out / "best"
+    new = out / "last"
     if check_episodes <= 0 or not tasks:
         return new
     print(f"rollout check: both models drive {check_episodes} dev scenes of {', '.join(tasks)} alone", flush=True)

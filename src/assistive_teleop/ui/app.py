@@ -378,5 +378,5 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
         ckpt = Path(config.checkpoint) if config.checkpoint is not None else default_checkpoint(config.task)
         if (ckpt / "best" / "config.json").is_file():
             ckpt = ckpt / "best"
-        best = finetune_collected(ckpt, out, config.finetune_after, t_execute=config.t_execute)
-        print(f"next session: assistive-teleop teleop --task {config.task} --checkpoint {best}", flush=True)
+        new = finetune_collected(ckpt, out, config.finetune_after, t_execute=config.t_execute)
+        print(f"next session: assistive-teleop teleop --task {config.task} --checkpoint {new}", flush=True)
