@@ -375,6 +375,9 @@ def test_crop_before_takeover_keeps_the_context_and_the_correction_and_drops_rob
     np.testing.assert_array_equal(cut.obs["robot0_eef_pos"], ep.obs["robot0_eef_pos"][12:])
     assert np.flatnonzero(cut.action_mode == spec.ActionMode.HUMAN)[0] == 8
     assert len(crop_before_takeover(ep, context=100)) == 60  # more context than there is: the whole episode
+    at = crop_before_takeover(ep, context=0)  # the app's cut: the first step is the person's first
+    assert at is not None and len(at) == 40 and at.action_mode[0] == spec.ActionMode.HUMAN
+    np.testing.assert_array_equal(at.state_vec, ep.state_vec[20:])
     robot_only = dataclasses.replace(ep, action_mode=np.zeros(60, dtype=np.int8))
     assert crop_before_takeover(robot_only, context=8) is None
     demo = dataclasses.replace(ep, action_mode=np.full(60, spec.ActionMode.DEMO, dtype=np.int8))
