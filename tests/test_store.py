@@ -19,7 +19,7 @@ import h5py
 import numpy as np
 import pytest
 
-from assistive_teleop import spec
+from assistive_teleop import geometry, spec
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.data.store import VALID_EVERY, EpisodeStore, split_of
 from assistive_teleop.errors import DatasetError
@@ -377,7 +377,14 @@ def test_crop_before_takeover_keeps_the_context_and_the_correction_and_drops_rob
     assert len(crop_before_takeover(ep, context=100)) == 60  # more context than there is: the whole episode
     at = crop_before_takeover(ep, context=0)  # the app's cut: the first step is the person's first
     assert at is not None and len(at) == 40 and at.action_mode[0] == spec.ActionMode.HUMAN
+    assert at.attrs["cropped_from"] == 20 and at.attrs["success_step"] == 30
     np.testing.assert_array_equal(at.state_vec, ep.state_vec[20:])
+    travel = geometry.cumulative_corner_distance(ep.state_vec[:21, spec.STATE_EE_POSE], spec.EE_BOX_EXTENTS)[-1]
+    assert at.attrs["travel_start"] == pytest.approx(travel) and travel > 0
+    early = dataclasses.replace(ep, attrs={**ep.attrs, "success_step": 5})  # a success flicker before the cut
+    assert crop_before_takeover(early, context=0).attrs["success_step"] == -1
+    person_first = dataclasses.replace(ep, action_mode=np.r_[[spec.ActionMode.HUMAN] * 5, ep.action_mode[5:]])
+    assert len(crop_before_takeover(person_first, context=0)) == 60  # nothing before the take-over to cut
     robot_only = dataclasses.replace(ep, action_mode=np.zeros(60, dtype=np.int8))
     assert crop_before_takeover(robot_only, context=8) is None
     demo = dataclasses.replace(ep, action_mode=np.full(60, spec.ActionMode.DEMO, dtype=np.int8))

@@ -101,6 +101,14 @@ def test_resume_after_interruption_matches_an_uninterrupted_run(tmp_path: Path) 
     rec = json.loads((tmp_path / "split" / "best" / "config.json").read_text())["training"]
     assert rec["seed"] == 0 and "final_losses" in rec and rec["steps"] >= 5
     assert rec["loss"] == {"gripper_weight": preset.loss.gripper_weight, "object_loss": True}
+    # Each checkpoint's validation losses are those of its own weights: best/ at its step, last/ at the final one.
+    for name, step in (("best", whole.best_step), ("last", 10)):
+        rec = json.loads((tmp_path / "whole" / name / "config.json").read_text())["training"]
+        (h,) = [h for h in whole.history if h["step"] == step]
+        assert rec["valid_step"] == step
+        assert {k: v for k, v in rec["final_losses"].items() if k != "train"} == {
+            k: v for k, v in h.items() if k.startswith("valid_")
+        }
 
 
 def test_resuming_into_another_model_or_a_damaged_state_says_so(tmp_path: Path) -> None:
@@ -170,6 +178,8 @@ def test_train_command_learning_rate_options() -> None:
     assert (p.window_anchor, p.past_range, p.rollout_past) == ("forecast", (20, 20), 20)
     assert not p.model.use_index_embedding and p.model.use_position_token
     assert preset_for(train_cmd(residual_objects=True)).model.residual_objects
+    w = preset_for(train_cmd(nudge_s=2.0, max_intervention_s=3.0, human_weight=1.5, robot_weight=0.0)).step_weights
+    assert (w.nudge_s, w.max_intervention_s, w.human, w.robot) == (2.0, 3.0, 1.5, 0.0)
     assert preset_for(train_cmd()).loss.gripper_weight == CPU.loss.gripper_weight
     assert preset_for(train_cmd(gripper_weight=0.05, object_loss=False)).loss == LossConfig(0.05, object_loss=False)
     with pytest.raises(ConfigError, match="gripper_weight"):
@@ -326,7 +336,8 @@ def test_finetune_collected_learns_the_corrections_cut_at_the_takeover(tmp_path:
                 st.append(ep)
     main(["train", "--preset", "cpu", "--data", str(demos), "--out", str(tmp_path / "run"), "--steps", "1"])
     new = finetune_collected(tmp_path / "run" / "best", collected, minutes=0.03, out=tmp_path / "ft")
-    assert new == tmp_path / "ft" / "last"  # the final weights, as every round in results/ was measured
+    assert new == tmp_path / "ft" / "last"  # the final weights, on which rounds 12-14 in results/ were measured
+    load_checkpoint(new)  # a whole checkpoint the app can load (raises otherwise)
     rec = json.loads((new / "config.json").read_text())["training"]
     assert [d["path"] for d in rec["data"]] == [str(collected), str(demos)]
     assert rec["init"] == str(tmp_path / "run" / "best") and rec["preset"] == "cpu-finetune"

@@ -147,6 +147,11 @@ def test_step_weights_drop_the_robot_steps_before_each_take_over_and_weigh_up_th
     np.testing.assert_array_equal(np.delete(short, np.r_[30:40]), np.delete(w, np.r_[30:40]))
     with pytest.raises(ConfigError):
         StepWeights(nudge_s=-1.0)
+    # A limit shorter than one control step still filters (every intervention is longer), and so does a nudge.
+    tiny = step_weights(mode, dataclasses.replace(cfg, max_intervention_s=0.01, nudge_s=0.01))
+    np.testing.assert_array_equal(tiny[mode == H], 0.0)
+    first_step = step_weights(mode, dataclasses.replace(cfg, nudge_s=0.01))
+    np.testing.assert_array_equal(first_step[[30, 31, 44, 45]], [3, 0, 3, 0])
     with pytest.raises(ConfigError):
         StepWeights(max_intervention_s=-1.0)
 

@@ -112,8 +112,8 @@ def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     travel = geometry.cumulative_corner_distance(ep.state_vec[: k + 1, spec.STATE_EE_POSE], spec.EE_BOX_EXTENTS)
     start = float(ep.attrs.get("travel_start", 0.0)) + float(travel[-1])
     attrs = {**ep.attrs, "cropped_from": k, "travel_start": start}
-    if int(attrs.get("success_step", -1)) >= 0:
-        attrs["success_step"] = int(attrs["success_step"]) - k
+    if int(attrs.get("success_step", -1)) >= 0:  # a success before the cut is not in the cut episode: -1
+        attrs["success_step"] = max(int(attrs["success_step"]) - k, -1)
     cut = ep.steps_from(k)
     cut.attrs = attrs
     return cut

@@ -124,12 +124,11 @@ def step_weights(action_mode: NDArray[np.integer], cfg: StepWeights) -> NDArray[
         while lo > 0 and t - lo < pre and mode[lo - 1] == spec.ActionMode.ROBOT:
             lo -= 1
         w[lo:t] = 0.0
-    nudge = round(cfg.nudge_s * cfg.control_hz)
-    longest = round(cfg.max_intervention_s * cfg.control_hz)
+    nudge = max(1, round(cfg.nudge_s * cfg.control_hz))  # at least the first step when on
     for t, n in human_runs(mode):  # every run of human steps, a take-over or an episode that starts with one
-        if nudge > 0:
+        if cfg.nudge_s > 0:
             w[t + nudge : t + n] = 0.0
-        if longest > 0 and n > longest:
+        if cfg.max_intervention_s > 0 and n > cfg.max_intervention_s * cfg.control_hz:
             w[t : t + n] = 0.0
     return w
 

@@ -68,6 +68,9 @@ def model_card(checkpoint: Path, results: tuple[Path, ...] = (), notes: str = ""
         "## Final losses (validation)",
         "",
     ]
+    if isinstance(tr.get("valid_step"), int) and tr["valid_step"] >= 0:
+        vs, steps = tr["valid_step"], tr.get("steps")
+        lines += [f"Validation run at step {vs}; these weights are of step {steps}; train: the running mean.", ""]
     for k, v in tr.get("final_losses", {}).items():
         lines.append(f"- {k}: {v:.4f}" if isinstance(v, float) else f"- {k}: {v}")
     for r in results:

@@ -310,7 +310,8 @@ def train(
     if world > 1:
         ddp_model = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
 
-    def training_record(final_loss: float) -> dict[str, Any]:
+    def training_record(final_loss: float, valid: dict[str, float], valid_step: int) -> dict[str, Any]:
+        """The checkpoint's training record; ``valid``: the validation of these weights, run at ``valid_step``."""
         return {
             **(record or {}),
             "preset": preset.name,
@@ -323,7 +324,8 @@ def train(
             "world_size": world,
             "bf16": bf16,
             "elapsed_s": round(elapsed_before + clock() - t0, 1),
-            "final_losses": {"train": final_loss, **{f"valid_{k}": v for k, v in best_valid.items()}},
+            "final_losses": {"train": final_loss, **{f"valid_{k}": v for k, v in valid.items()}},
+            "valid_step": valid_step,
             "train_episodes": len(train_eps),
             "valid_episodes": len(valid_eps),
         }
@@ -342,7 +344,9 @@ def train(
             state: dict[str, Any] = {"step": step, "elapsed_s": elapsed_before + clock() - t0, "best": best}
             state |= {"best_step": best_step, "bad_evals": bad_evals, "best_valid": best_valid}
             state |= {"history": history, "rng": rng_states}
-            rec = training_record(final_loss)
+            latest = history[-1] if history else {"step": -1}  # the latest validation (of these weights if at `step`)
+            valid = {k.removeprefix("valid_"): v for k, v in latest.items() if k.startswith("valid_")}
+            rec = training_record(final_loss, valid, int(latest["step"]))
             ckpt.save_checkpoint(last_dir, model, preset.rollout_past, preset.rollout_future, rec, opt, state)
 
     writer = None
@@ -393,7 +397,11 @@ def train(
                 best, best_step, bad_evals, best_valid = val[preset.select_metric], done, 0, val
                 if rank == 0:
                     ckpt.save_checkpoint(
-                        out / "best", model, preset.rollout_past, preset.rollout_future, training_record(ema)
+                        out / "best",
+                        model,
+                        preset.rollout_past,
+                        preset.rollout_future,
+                        training_record(ema, best_valid, best_step),
                     )
             else:
                 bad_evals += 1
@@ -412,7 +420,8 @@ def train(
         best_valid = evaluate(model, valid_batches, preset, bf16)
         best_step = step
         if rank == 0:
-            ckpt.save_checkpoint(out / "best", model, preset.rollout_past, preset.rollout_future, training_record(ema))
+            rec = training_record(ema, best_valid, best_step)
+            ckpt.save_checkpoint(out / "best", model, preset.rollout_past, preset.rollout_future, rec)
     if writer is not None:
         writer.close()
     if world > 1:
