@@ -92,8 +92,11 @@ def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     assisted episodes is later than the demonstrations do the same thing: learned there, it taught the model
     to act later and fail (stack: auto 0.60 -> 0.05; cut to 60 steps of context: 0.80;
     results/cpu/continual_v9/). From another start model the cut gained no more than training on the demos alone
-    (results/cpu/continual_v10/). Episodes without a take-over, which hold only the robot's own
-    timing, are dropped. Demonstrations (no robot or human steps) are returned unchanged.
+    (results/cpu/continual_v10/). ``context`` 0 cuts at the take-over: the windows' pasts then hold none of the
+    robot's steps before it, on which the model's gripper forecasts were confidently wrong, and the correction
+    is learned as a demonstration starting there (stack, from 0.70: 0.89 against 0.00-0.02 with 60 steps;
+    results/cpu/continual_v14/). Episodes without a take-over, which hold only the robot's own timing, are
+    dropped. Demonstrations (no robot or human steps) are returned unchanged.
 
     The cut keeps the travel the end effector had covered before step k (``attrs["travel_start"]``, metres,
     read by ``data.windows``): its position tokens stay those of the full episode. Counted from the cut

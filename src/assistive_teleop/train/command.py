@@ -54,7 +54,8 @@ class _SharedOptions:
     where the collected episodes went, not the actions the robot was commanded there)."""
     takeover_context: int | None = None
     """Cut each assisted episode to start this many steps before its first take-over and drop those without one
-    (beyond the paper; data.episode.crop_before_takeover). None: use assisted episodes whole."""
+    (beyond the paper; data.episode.crop_before_takeover). 0 cuts at the take-over, as the app's --finetune-after
+    does (results/cpu/continual_v14/). None: use assisted episodes whole."""
     stop_at_ignored: bool = False
     """Count a training window's future only up to its first step of weight 0 (the robot's behaviour before a
     take-over): what follows it is not learned from a past that ends before it (data.windows.StepWeights)."""
@@ -298,8 +299,10 @@ def run_finetune(cmd: FinetuneCommand) -> TrainResult:
 COLLECTED_TAKEOVER_CONTEXT = 0
 """Steps of robot control kept before the first take-over of each collected episode when the app fine-tunes
 between sessions (``finetune_collected``). 0: a training window's past never holds the robot's steps before the
-take-over, only the person's. With 60 steps (3 s) of the robot's past the same round broke a good stack model
-(auto 0.70 -> 0.00-0.02); cut at the take-over it raised it to 0.88-0.92 (results/cpu/continual_v14/)."""
+take-over, only the person's. With 60 steps (3 s) of the robot's past a round broke a good stack model (auto
+0.70 -> 0.00-0.02, results/cpu/continual_v12/); cut at the take-over it raised it to 0.86-0.92 (4 seeds; as much
+training on the demos alone: 0.84-0.88), and a weak one from 0.22 to 0.76-0.80 (control 0.62;
+results/cpu/continual_v14/)."""
 
 
 COLLECTED_CHECK_SEED = 3_000_000
@@ -359,13 +362,14 @@ def finetune_collected(
     taught the model the corrections' late times and collapsed it (stack: 0.60 -> 0.05;
     results/cpu/continual_v8/); cut 60 steps before the take-over, with the robot's past in the windows, they
     broke a good model (0.70 -> 0.00 and 0.02; results/cpu/continual_v12/); cut at the take-over they raised it
-    to 0.88-0.92 (results/cpu/continual_v14/). The rollout check at the end stays as a guard. The model's own
-    training data join in where those files exist here (so it does not forget them). The run uses the
-    checkpoint's preset and ``minutes`` of training; it returns the new checkpoint (``<out>/last``, the final
-    weights: every round above was measured on them, and the validation-picked ``best/`` of one such run was 3x
-    worse in closed loop, results/cpu/continual_v12/; ``out`` defaults to ``<collected>_finetuned_<time>`` beside
-    the store), or ``checkpoint`` itself when the collected episodes hold no take-over to learn from. ``seed``:
-    the training seed (batches, dropout).
+    to 0.86-0.92, level with as much fine-tuning on the demonstrations alone, and a weak model from 0.22 to
+    0.76-0.80, ahead of that control (results/cpu/continual_v14/). The rollout check at the end stays as a guard.
+    The model's own training data join in where those files exist here (so it does not forget them). The run
+    uses the checkpoint's preset and ``minutes`` of training; it returns the new checkpoint (``<out>/last``, the
+    final weights, on which rounds 12-14 were measured; a training run's validation-picked ``best/`` was 3x worse
+    in closed loop than its final weights, results/cpu/continual_v12/; ``out`` defaults to
+    ``<collected>_finetuned_<time>`` beside the store), or ``checkpoint`` itself when the collected episodes hold
+    no take-over to learn from. ``seed``: the training seed (batches, dropout).
 
     Then both models drive ``check_episodes`` dev scenes of each collected task alone (``rollout_check``; 0
     skips it; ``t_execute``: actions per forecast, as the app runs), and the new one is returned only if it
