@@ -301,7 +301,7 @@ COLLECTED_TAKEOVER_CONTEXT = 0
 between sessions (``finetune_collected``). 0: a training window's past never holds the robot's steps before the
 take-over, only the person's. With 60 steps (3 s) of the robot's past a round broke a good stack model (auto
 0.70 -> 0.00-0.02, results/cpu/continual_v12/); cut at the take-over it raised it to 0.86-0.92 (4 seeds; as much
-training on the demos alone: 0.84-0.88), and a weak one from 0.22 to 0.76-0.80 (control 0.62-0.76;
+training on the demos alone: 0.84-0.88), and a weak one from 0.22 to 0.66-0.80 (control 0.62-0.78;
 results/cpu/continual_v14/)."""
 
 
@@ -363,7 +363,7 @@ def finetune_collected(
     results/cpu/continual_v8/); cut 60 steps before the take-over, with the robot's past in the windows, they
     broke a good model (0.70 -> 0.00 and 0.02; results/cpu/continual_v12/); cut at the take-over they raised it
     to 0.86-0.92, level with as much fine-tuning on the demonstrations alone, and a weak model from 0.22 to
-    0.76-0.80, level with that control (results/cpu/continual_v14/). The rollout check at the end stays as a guard.
+    0.66-0.80, level with that control (results/cpu/continual_v14/). The rollout check at the end stays as a guard.
     The model's own training data join in where those files exist here (so it does not forget them). The run
     uses the checkpoint's preset and ``minutes`` of training; it returns the new checkpoint (``<out>/last``, the
     final weights, on which rounds 12-14 were measured; a training run's validation-picked ``best/`` was 3x worse
