@@ -118,14 +118,12 @@ def step_weights(action_mode: NDArray[np.integer], cfg: StepWeights) -> NDArray[
     w[mode == spec.ActionMode.ROBOT] = cfg.robot
     w[mode == spec.ActionMode.HUMAN] = cfg.human
     pre = round(cfg.pre_intervention_s * cfg.control_hz)
-    takeovers = np.flatnonzero((mode[1:] == spec.ActionMode.HUMAN) & (mode[:-1] == spec.ActionMode.ROBOT)) + 1
-    for t in takeovers:
-        lo = t
+    nudge = max(1, round(cfg.nudge_s * cfg.control_hz))  # at least the first step when on
+    for t, n in human_runs(mode):  # every run of human steps, a take-over or an episode that starts with one
+        lo = t  # a take-over: the robot's last `pre` steps before it weigh 0
         while lo > 0 and t - lo < pre and mode[lo - 1] == spec.ActionMode.ROBOT:
             lo -= 1
         w[lo:t] = 0.0
-    nudge = max(1, round(cfg.nudge_s * cfg.control_hz))  # at least the first step when on
-    for t, n in human_runs(mode):  # every run of human steps, a take-over or an episode that starts with one
         if cfg.nudge_s > 0:
             w[t + nudge : t + n] = 0.0
         if cfg.max_intervention_s > 0 and n > cfg.max_intervention_s * cfg.control_hz:

@@ -349,6 +349,10 @@ def train(
             rec = training_record(final_loss, valid, int(latest["step"]))
             ckpt.save_checkpoint(last_dir, model, preset.rollout_past, preset.rollout_future, rec, opt, state)
 
+    def save_best(final_loss: float) -> None:
+        rec = training_record(final_loss, best_valid, best_step)
+        ckpt.save_checkpoint(out / "best", model, preset.rollout_past, preset.rollout_future, rec)
+
     writer = None
     if rank == 0:
         from torch.utils.tensorboard import SummaryWriter
@@ -396,13 +400,7 @@ def train(
             if val[preset.select_metric] < best:
                 best, best_step, bad_evals, best_valid = val[preset.select_metric], done, 0, val
                 if rank == 0:
-                    ckpt.save_checkpoint(
-                        out / "best",
-                        model,
-                        preset.rollout_past,
-                        preset.rollout_future,
-                        training_record(ema, best_valid, best_step),
-                    )
+                    save_best(ema)
             else:
                 bad_evals += 1
                 if preset.patience and bad_evals >= preset.patience:
@@ -420,8 +418,7 @@ def train(
         best_valid = evaluate(model, valid_batches, preset, bf16)
         best_step = step
         if rank == 0:
-            rec = training_record(ema, best_valid, best_step)
-            ckpt.save_checkpoint(out / "best", model, preset.rollout_past, preset.rollout_future, rec)
+            save_best(ema)
     if writer is not None:
         writer.close()
     if world > 1:
