@@ -140,6 +140,20 @@ def test_time_budget_stops_training(tmp_path: Path) -> None:
     assert (tmp_path / "run" / "best" / "model.safetensors").is_file()
 
 
+def test_early_stopping_counts_validations_without_improvement_and_patience_0_turns_it_off(tmp_path: Path) -> None:
+    from assistive_teleop.train.presets import Schedule
+
+    # A rate so small that no weight moves: every validation after the first is no improvement.
+    frozen = Schedule(lr_start=1e-12, lr_end=1e-12, decay_steps=1)
+    preset = replace(TINY, schedule=frozen, eval_every=1, checkpoint_every=1000, patience=2)
+    r = train(preset, TRAIN, VALID, tmp_path / "early", steps=8, progress=False)
+    assert (r.stopped_by, r.steps) == ("early stopping", 3)
+    r = train(replace(preset, patience=0), TRAIN, VALID, tmp_path / "all", steps=8, progress=False)
+    assert (r.stopped_by, r.steps) == ("steps", 8)
+    with pytest.raises(ConfigError, match="patience"):
+        replace(preset, patience=-1)
+
+
 def test_schedule_that_follows_the_budget_anneals_when_the_time_is_up(tmp_path: Path) -> None:
     from assistive_teleop.train.checkpoint import load_checkpoint
     from assistive_teleop.train.presets import Schedule
@@ -188,6 +202,8 @@ def test_train_command_learning_rate_options() -> None:
         preset_for(train_cmd(init=Path("c"), position_token=False))
     with pytest.raises(ConfigError, match="rollout T_p"):
         preset_for(train_cmd(rollout_past=0))
+    assert preset_for(train_cmd()).patience == CPU.patience
+    assert preset_for(train_cmd(patience=0)).patience == 0
     # Fine-tuning: constant by default; --lr-end makes it decay over the run's steps.
     ft = FinetuneCommand(init=Path("c"), data=(Path("x.hdf5"),), out=Path("o"), lr=1e-4, lr_end=1e-6, steps=300)
     s = _with_schedule(finetune_preset(CPU, ft.lr), ft).schedule

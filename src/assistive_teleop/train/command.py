@@ -88,6 +88,9 @@ class _SharedOptions:
     decay_over: Literal["steps", "budget"] | None = None
     """What the rate decays over: the preset's decay steps, or the time budget, so that it reaches --lr-end
     when the time is up (needs --time-budget-min; default: the preset's choice)."""
+    patience: int | None = None
+    """Validations without improvement of the held-out forecast error before training stops early (default:
+    the preset's; 0: never stop early, run all --steps or the whole --time-budget-min)."""
 
 
 @dataclass(frozen=True)
@@ -252,6 +255,8 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
             preset = dataclasses.replace(preset, model=dataclasses.replace(preset.model, **shape))
     if cmd.rollout_past is not None:
         preset = dataclasses.replace(preset, rollout_past=cmd.rollout_past)  # validated by TrainPreset
+    if cmd.patience is not None:
+        preset = dataclasses.replace(preset, patience=cmd.patience)  # validated by TrainPreset
     return preset
 
 

@@ -96,6 +96,8 @@ class TrainPreset:
             )
         if self.batch_size <= 0 or self.max_steps <= 0:
             raise ConfigError(f"preset {self.name!r}: batch_size and max_steps must be positive")
+        if self.patience < 0:
+            raise ConfigError(f"preset {self.name!r}: patience must be >= 0 (0: never stop early), got {self.patience}")
 
     @property
     def window(self) -> int:
