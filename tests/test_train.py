@@ -384,7 +384,7 @@ def test_finetune_collected_refuses_a_checkpoint_without_a_readable_config(tmp_p
 
 
 def test_finetune_collected_keeps_the_old_model_when_the_new_one_solves_fewer_scenes(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from assistive_teleop.cli import main
     from assistive_teleop.data.store import EpisodeStore
@@ -401,16 +401,14 @@ def test_finetune_collected_keeps_the_old_model_when_the_new_one_solves_fewer_sc
                 st.append(ep)
     main(["train", "--preset", "cpu", "--data", str(demos), "--out", str(tmp_path / "run"), "--steps", "1"])
     old = tmp_path / "run" / "best"
-    # The real check: both models drive one stack scene alone; a tie keeps the new model.
+    # The real check: both models drive one stack scene alone; the new one is kept if it solves more, or as many
+    # and at least one.
     kept = command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft", check_episodes=1)
     check = json.loads((tmp_path / "ft" / "rollout_check.json").read_text())
     assert check["tasks"] == ["stack"] and check["seeds"] == [command.COLLECTED_CHECK_SEED] * 2
     assert check["before"] == str(old) and check["after"] == str(tmp_path / "ft" / "last")
-    assert (
-        kept
-        == Path(check["kept"])
-        == (tmp_path / "ft" / "last" if check["success_after"] >= check["success_before"] else old)
-    )
+    b, a = check["success_before"], check["success_after"]
+    assert kept == Path(check["kept"]) == (tmp_path / "ft" / "last" if a > b or a == b == 1.0 else old)
     with pytest.raises(ConfigError, match="at least 1 episode"):
         command.rollout_check(old, old, ["stack"], 0)
     # A new model that solves fewer scenes is not used; the old checkpoint is returned and the new one stays.
@@ -421,6 +419,11 @@ def test_finetune_collected_keeps_the_old_model_when_the_new_one_solves_fewer_sc
     assert command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft3", check_episodes=1) == (
         tmp_path / "ft3" / "last"
     )
+    # Neither solves a scene: the check cannot tell them apart, and the old model stays.
+    monkeypatch.setattr(command, "rollout_check", lambda b, a, t, n, te: {"success_before": 0.0, "success_after": 0.0})
+    capsys.readouterr()
+    assert command.finetune_collected(old, collected, minutes=0.02, out=tmp_path / "ft4", check_episodes=1) == old
+    assert "cannot tell them apart" in capsys.readouterr().out
 
 
 def test_the_app_refuses_a_non_positive_finetune_budget_before_serving(tmp_path: Path) -> None:

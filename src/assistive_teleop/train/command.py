@@ -307,7 +307,8 @@ between sessions (``finetune_collected``). 0: a training window's past never hol
 take-over, only the person's. With 60 steps (3 s) of the robot's past a round broke a good stack model (auto
 0.70 -> 0.00-0.02, results/cpu/continual_v12/); cut at the take-over it raised it to 0.86-0.92 (4 seeds; as much
 training on the demos alone: 0.84-0.88), and a weak one from 0.22 to 0.66-0.80 (control 0.62-0.78;
-results/cpu/continual_v14/)."""
+results/cpu/continual_v14/), and a model trained on 6 demos from 0.26 to 0.96 (control 0.48-0.58;
+results/cpu/continual_v15/)."""
 
 
 COLLECTED_CHECK_SEED = 3_000_000
@@ -317,8 +318,11 @@ scenes, disjoint from the demonstrations' and collections' (0-) and from every e
 
 
 def _keeps_new(success_before: float, success_after: float) -> bool:
-    """The rollout check's rule: the fine-tuned model is used unless it solves fewer scenes (a tie keeps it)."""
-    return success_after >= success_before
+    """The rollout check's rule: the fine-tuned model is used if it solves more scenes, or as many when that is
+    at least one. When neither solves any, the check cannot tell them apart and the old model stays: on round-nut
+    assembly, where both solve none alone, a round's model was worse with the person in the loop (assistive 0.50
+    against 0.77 before; results/cpu/continual_v15/)."""
+    return success_after > success_before or success_after == success_before > 0
 
 
 def rollout_check(
@@ -326,7 +330,8 @@ def rollout_check(
 ) -> dict[str, Any]:
     """Autonomous success of two checkpoints on the same ``episodes`` dev scenes of each task, and which to keep.
 
-    The new model (``after``) is kept unless it solves fewer scenes than ``before``: the held-out forecast error
+    The new model (``after``) is kept if it solves more scenes than ``before``, or as many and at least one
+    (``_keeps_new``): the held-out forecast error
     that picks ``best`` within a run does not tell how the robot does in closed loop (stack: a start model
     picked at its lowest validation error solved 0.22 of 50 scenes, its last weights 0.70; a round of
     fine-tuning on assisted episodes took that 0.70 model to 0.00-0.02; results/cpu/continual_v12/). This is
@@ -380,8 +385,8 @@ def finetune_collected(
 
     Then both models drive ``check_episodes`` dev scenes of each collected task alone (``rollout_check``; 0
     skips it; ``t_execute``: actions per forecast, as the app runs), and the new one is returned only if it
-    solves as many; the check is written to ``<out>/rollout_check.json``. Tasks without a simulator (synthetic
-    data) are not checked.
+    solves more, or as many and at least one (``_keeps_new``); the check is written to
+    ``<out>/rollout_check.json``. Tasks without a simulator (synthetic data) are not checked.
     """
     import json
     import time
@@ -434,7 +439,12 @@ def finetune_collected(
     (out / "rollout_check.json").write_text(json.dumps(check, indent=1) + "\n")
     b, a = check["success_before"], check["success_after"]
     if not _keeps_new(b, a):
-        print(f"the fine-tuned model solves {a:.0%} against {b:.0%} before: keeping {checkpoint} ({new} stays on disk)")
+        why = (
+            "neither model solves a dev scene alone, so the check cannot tell them apart"
+            if a == b == 0
+            else f"the fine-tuned model solves {a:.0%} against {b:.0%} before"
+        )
+        print(f"{why}: keeping {checkpoint} ({new} stays on disk; pass it as --checkpoint to use it anyway)")
         return checkpoint
     print(f"the fine-tuned model solves {a:.0%} against {b:.0%} before: using {new}", flush=True)
     return new
