@@ -331,11 +331,10 @@ def rollout_check(
     """Autonomous success of two checkpoints on the same ``episodes`` dev scenes of each task, and which to keep.
 
     The new model (``after``) is kept if it solves more scenes than ``before``, or as many and at least one
-    (``_keeps_new``): the held-out forecast error
-    that picks ``best`` within a run does not tell how the robot does in closed loop (stack: a start model
-    picked at its lowest validation error solved 0.22 of 50 scenes, its last weights 0.70; a round of
-    fine-tuning on assisted episodes took that 0.70 model to 0.00-0.02; results/cpu/continual_v12/). This is
-    robomimic's rule: select by rollouts.
+    (``_keeps_new``): the held-out forecast error that picks ``best`` within a run does not tell how the robot
+    does in closed loop (stack: a start model picked at its lowest validation error solved 0.22 of 50 scenes,
+    its last weights 0.70; a round of fine-tuning on assisted episodes took that 0.70 model to 0.00-0.02;
+    results/cpu/continual_v12/). This is robomimic's rule: select by rollouts.
     """
     from assistive_teleop.eval.harness import Job, run_jobs
 
