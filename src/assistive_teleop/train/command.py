@@ -369,12 +369,8 @@ def finetune_collected(
     are dropped, and only the person's steps are learned (robot steps weigh 0): each correction becomes a
     demonstration that starts where the person took over. Learned whole with default weights, the same episodes
     taught the model the corrections' late times and collapsed it (stack: 0.60 -> 0.05;
-    results/cpu/continual_v8/); cut 60 steps before the take-over, with the robot's past in the windows, they
-    broke a good model (0.70 -> 0.00 and 0.02; results/cpu/continual_v12/); cut at the take-over they raised it
-    to 0.86-0.92, level with as much fine-tuning on the demonstrations alone, and a weak model from 0.22 to
-    0.66-0.80, level with that control (results/cpu/continual_v14/); from a model trained on 6 demonstrations,
-    0.26 -> 0.96, where as much fine-tuning on the demonstrations alone gave 0.52 (results/cpu/continual_v15/).
-    The rollout check at the end stays as a guard.
+    results/cpu/continual_v8/); what the cut at the take-over gives is measured under
+    ``COLLECTED_TAKEOVER_CONTEXT``. The rollout check at the end stays as a guard.
     The model's own training data join in where those files exist here (so it does not forget them). The run
     uses the checkpoint's preset and ``minutes`` of training; it returns the new checkpoint (``<out>/last``, the
     final weights, on which rounds 12-14 were measured; a training run's validation-picked ``best/`` was 3x worse
