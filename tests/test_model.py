@@ -219,6 +219,37 @@ def test_object_pointer_starts_as_a_no_op_and_points_at_the_last_observed_object
         assert torch.equal(grown(state, action, tokens, observed)[0], plain(state, action, tokens, observed)[0])
 
 
+def test_pointer_in_object_frame_turns_each_offset_with_its_object() -> None:
+    torch.manual_seed(0)
+    framed = ForecastTransformer(replace(TINY, object_pointer=True, pointer_in_object_frame=True)).eval()
+    window = ForecastTransformer(replace(TINY, object_pointer=True)).eval()
+    window.load_state_dict(framed.state_dict())
+    state, action, tokens, observed = _inputs(past=20)
+    width = 1 + 4 * spec.NUM_SLOTS
+    with torch.no_grad():  # gate open, all weight on slot 1, its offset 0.1 m along x (POINTER_OFFSET_SCALE 0.1)
+        for m in (framed, window):
+            m.pointer.weight.zero_()
+            m.pointer.bias.zero_()
+            m.pointer.bias.view(2, width)[:, 0] = 20.0
+            m.pointer.bias.view(2, width)[:, 2] = 50.0
+            m.pointer.bias.view(2, width)[:, 1 + spec.NUM_SLOTS + 3] = 1.0
+    quarter = torch.tensor([0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)])  # 90 deg about z (xyzw)
+    slot = spec.object_slice(1)
+    state[:, :, slot.start + 3 : slot.stop] = 2.0 * quarter  # not unit: the model normalises it
+    seen = state[:, 19, slot][:, :3]
+    with torch.no_grad():
+        s_framed, a_framed = framed(state, action, tokens, observed)
+        s_window = window(state, action, tokens, observed)[0]
+    turned = seen + torch.tensor([0.0, 0.1, 0.0])  # the object's x axis points along the window's y
+    assert torch.allclose(s_framed[..., :3], turned[:, None].expand_as(s_framed[..., :3]), atol=1e-5)
+    assert torch.allclose(a_framed[..., :3], s_framed[..., :3], atol=1e-6)
+    assert torch.allclose(
+        s_window[..., :3], (seen + torch.tensor([0.1, 0.0, 0.0]))[:, None].expand_as(s_window[..., :3]), atol=1e-5
+    )
+    with pytest.raises(ConfigError, match="needs object_pointer"):
+        replace(TINY, pointer_in_object_frame=True)
+
+
 def test_actor_embedding_reads_masked_steps_only_and_starts_as_a_no_op() -> None:
     from assistive_teleop.train.loop import with_added_parts
 

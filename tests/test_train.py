@@ -278,6 +278,13 @@ def test_train_and_finetune_commands_read_stores_and_record_their_data(
         grown.model.cfg.use_offset_embedding and grown.model.cfg.object_pointer and grown.model.cfg.condition_on_actor
     )
     assert json.loads((ahead / "best" / "config.json").read_text())["training"]["loss"]["gripper_weight"] == 0.05
+    framed = tmp_path / "ft_framed"  # the pointer in each object's frame: gained by a model without a pointer
+    main(["finetune", "--init", str(actor / "best"), "--data", str(store), "--out", str(framed), "--steps", "1",
+          "--pointer-in-object-frame"])  # fmt: skip
+    cfg = load_checkpoint(framed / "best").model.cfg
+    assert cfg.object_pointer and cfg.pointer_in_object_frame
+    with pytest.raises(ConfigError, match="already points in the window frame"):  # not by one whose pointer learned
+        train(TINY, TRAIN, VALID, tmp_path / "x", init=ahead / "best", steps=1, pointer_in_object_frame=True)
     with pytest.raises(SystemExit) as exit_info:  # the CLI prints the project error, no traceback
         main(["train", "--data", str(tmp_path / "missing.hdf5"), "--out", str(tmp_path / "x")])
     assert exit_info.value.code == 2

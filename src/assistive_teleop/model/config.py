@@ -16,6 +16,7 @@ _ADDED_LATER: dict[str, Any] = {
     "residual_objects": False,
     "use_offset_embedding": False,
     "object_pointer": False,
+    "pointer_in_object_frame": False,
 }
 
 
@@ -61,6 +62,11 @@ class ModelConfig:
     # only ~0.65 cm per cm the block moves (results/cpu/object_pointer/), and so close ~3 cm short of it; at
     # gate 1 the forecast moves 1:1 with the object. Starts as an exact no-op (gate 0).
     object_pointer: bool = False
+    # With the object pointer: each object's learned offset is expressed in that object's own frame (rotated by
+    # its last observed orientation) rather than in the window frame, so that a grasp point or an approach
+    # direction that is fixed on the object turns with it (the drinking mug's side opposite its straw, the
+    # nut's handle). With zero offsets it is the same function as the window-frame pointer.
+    pointer_in_object_frame: bool = False
     state_dim: int = spec.STATE_DIM
     action_dim: int = spec.ACTION_DIM
 
@@ -82,6 +88,8 @@ class ModelConfig:
                 f"ModelConfig state/action dims ({self.state_dim}, {self.action_dim}) do not match spec.py "
                 f"({spec.STATE_DIM}, {spec.ACTION_DIM})"
             )
+        if self.pointer_in_object_frame and not self.object_pointer:
+            raise ConfigError("ModelConfig.pointer_in_object_frame needs object_pointer=True")
 
     @property
     def masked_token(self) -> int:

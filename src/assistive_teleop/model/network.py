@@ -214,30 +214,42 @@ class ForecastTransformer(nn.Module):
             state_out = state_out + shift[:, None]  # (B, T', 36)
         action_out = self.normalizer.unnormalize_action(self.action_head(y))  # (B, T', 8) fp32
         if seen is not None and self.pointer is not None:
-            state_out, action_out = self._point(self.pointer(y).float(), seen, state_out, action_out)
+            out = self.pointer(y).float()
+            state_out, action_out = _point(out, seen, state_out, action_out, self.cfg.pointer_in_object_frame)
         return state_out, action_out
 
-    @staticmethod
-    def _point(
-        out: torch.Tensor, seen: torch.Tensor, state_out: torch.Tensor, action_out: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """EE positions = free + tanh(gate) * sum_j w_j * (object j's last observed position + offset_j - free).
 
-        ``out`` (B, T', 2 * (1 + 4J)) pointer outputs (per output: gate, J logits, J offsets); ``seen`` (B, 36)
-        the last observed state, whose object slots are poses in the EE frame at T_p - 1, i.e. in the window
-        frame. ``w`` is a softmax over the present slots (zero quaternion: absent). All zero: the free path.
-        """
-        B, T, J = out.shape[0], out.shape[1], spec.NUM_SLOTS
-        out = out.view(B, T, 2, _POINTER_WIDTH)
-        objects = seen[:, spec.STATE_OBJECTS].view(B, J, spec.POSE_DIM)  # (B, J, 7)
-        present = torch.linalg.vector_norm(objects[..., 3:], dim=-1) > 1e-6  # (B, J)
-        gate = torch.tanh(out[..., :1]) * present.any(-1)[:, None, None, None]  # (B, T', 2, 1)
-        # Absent slots: a finite -1e9 (not -inf), so that a row without objects stays finite (its gate is 0).
-        w = out[..., 1 : 1 + J].masked_fill(~present[:, None, None], -1e9).softmax(-1)  # (B, T', 2, J)
-        offsets = POINTER_OFFSET_SCALE * out[..., 1 + J :].reshape(B, T, 2, J, 3)  # (B, T', 2, J, 3) metres
-        free = torch.stack([state_out[..., :3], action_out[..., :3]], dim=2)  # (B, T', 2, 3)
-        at_object = objects[:, None, None, :, :3] + offsets - free[..., None, :]  # (B, T', 2, J, 3)
-        pos = free + gate * (w[..., None] * at_object).sum(-2)  # (B, T', 2, 3)
-        state_out = torch.cat([pos[:, :, 0], state_out[..., 3:]], dim=-1)
-        action_out = torch.cat([pos[:, :, 1], action_out[..., 3:]], dim=-1)
-        return state_out, action_out
+def _quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4, xyzw; broadcast), as geometry.quat_rotate."""
+    u, w = q[..., :3].expand_as(v), q[..., 3:]
+    t = 2.0 * torch.linalg.cross(u, v)
+    return v + w * t + torch.linalg.cross(u, t)
+
+
+def _point(
+    out: torch.Tensor, seen: torch.Tensor, state_out: torch.Tensor, action_out: torch.Tensor, in_object_frame: bool
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """EE positions = free + tanh(gate) * sum_j w_j * (object j's last observed position + offset_j - free).
+
+    ``out`` (B, T', 2 * (1 + 4J)) pointer outputs (per output: gate, J logits, J offsets); ``seen`` (B, 36)
+    the last observed state, whose object slots are poses in the EE frame at T_p - 1, i.e. in the window
+    frame. ``w`` is a softmax over the present slots (zero quaternion: absent). All zero: the free path.
+    ``in_object_frame``: offset_j is in object j's frame, rotated into the window frame by its orientation.
+    """
+    B, T, J = out.shape[0], out.shape[1], spec.NUM_SLOTS
+    out = out.view(B, T, 2, _POINTER_WIDTH)
+    objects = seen[:, spec.STATE_OBJECTS].view(B, J, spec.POSE_DIM)  # (B, J, 7)
+    present = torch.linalg.vector_norm(objects[..., 3:], dim=-1) > 1e-6  # (B, J)
+    gate = torch.tanh(out[..., :1]) * present.any(-1)[:, None, None, None]  # (B, T', 2, 1)
+    # Absent slots: a finite -1e9 (not -inf), so that a row without objects stays finite (its gate is 0).
+    w = out[..., 1 : 1 + J].masked_fill(~present[:, None, None], -1e9).softmax(-1)  # (B, T', 2, J)
+    offsets = POINTER_OFFSET_SCALE * out[..., 1 + J :].reshape(B, T, 2, J, 3)  # (B, T', 2, J, 3) metres
+    if in_object_frame:  # rotate each object's offset by that object's orientation (xyzw, in the window frame)
+        quat = objects[..., 3:] / torch.linalg.vector_norm(objects[..., 3:], dim=-1, keepdim=True).clamp(min=1e-6)
+        offsets = _quat_rotate(quat[:, None, None], offsets)
+    free = torch.stack([state_out[..., :3], action_out[..., :3]], dim=2)  # (B, T', 2, 3)
+    at_object = objects[:, None, None, :, :3] + offsets - free[..., None, :]  # (B, T', 2, J, 3)
+    pos = free + gate * (w[..., None] * at_object).sum(-2)  # (B, T', 2, 3)
+    state_out = torch.cat([pos[:, :, 0], state_out[..., 3:]], dim=-1)
+    action_out = torch.cat([pos[:, :, 1], action_out[..., 3:]], dim=-1)
+    return state_out, action_out

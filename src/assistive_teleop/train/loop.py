@@ -224,6 +224,7 @@ def train(
     condition_on_actor: bool = False,
     offset_embedding: bool = False,
     object_pointer: bool = False,
+    pointer_in_object_frame: bool = False,
 ) -> TrainResult:
     """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
 
@@ -232,7 +233,9 @@ def train(
     ``condition_on_actor`` gives the model the who-acts embedding (``ModelConfig.condition_on_actor``) and
     ``offset_embedding`` the offset-from-the-forecast-point one (``ModelConfig.use_offset_embedding``),
     ``object_pointer`` the object pointer (``ModelConfig.object_pointer``); an ``init`` model without them
-    gains them, initialised as no-ops.
+    gains them, initialised as no-ops. ``pointer_in_object_frame`` (implies ``object_pointer``) expresses the
+    pointer's offsets in each object's frame; an ``init`` model that already points in the window frame is
+    refused, since turning its offsets would change what it forecasts.
     """
     out = Path(out)
     rank, world, device = _distributed()
@@ -250,20 +253,30 @@ def train(
     wanted = {
         "condition_on_actor": condition_on_actor,
         "use_offset_embedding": offset_embedding,
-        "object_pointer": object_pointer,
+        "object_pointer": object_pointer or pointer_in_object_frame,
     }
     grow = [f for f, on in wanted.items() if on]
     torch.manual_seed(seed)
     if init is not None:
         loaded = ckpt.load_checkpoint(init)
         model = loaded.model
+        if pointer_in_object_frame and model.cfg.object_pointer and not model.cfg.pointer_in_object_frame:
+            raise ConfigError(
+                f"--init {init} already points in the window frame; fine-tune it without --pointer-in-object-frame, "
+                "or start from a model without the pointer"
+            )
         model = with_added_parts(model, *grow)
+        if pointer_in_object_frame and not model.cfg.pointer_in_object_frame:  # pointer weights still zero
+            framed = ForecastTransformer(replace(model.cfg, pointer_in_object_frame=True), model.normalizer)
+            framed.load_state_dict(model.state_dict())
+            model = framed
         if model.cfg.block_size < preset.window:
             raise ConfigError(
                 f"--init model has block_size {model.cfg.block_size} < the preset's window {preset.window}"
             )
     else:
         cfg = replace(preset.model, **dict.fromkeys(grow, True))
+        cfg = replace(cfg, pointer_in_object_frame=pointer_in_object_frame or cfg.pointer_in_object_frame)
         stats_sampler = WindowSampler(
             train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
             anchor=preset.window_anchor,
