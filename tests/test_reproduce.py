@@ -12,7 +12,7 @@ from assistive_teleop.errors import ConfigError, DatasetError
 from assistive_teleop.eval.harness import EpisodeResult
 from assistive_teleop.eval.report import read_episodes, write_report
 from assistive_teleop.jobgraph import Job, JobFailed, run_graph
-from assistive_teleop.reproduce import EVAL_SEED, ReproduceCommand, _jobs, _ship_job, reproduce, write_table
+from assistive_teleop.reproduce import EVAL_SEED, ReproduceCommand, _eval_job, _jobs, _ship_job, reproduce, write_table
 
 # Job functions run in spawned worker processes, so they live at module level and leave traces in files.
 
@@ -111,6 +111,12 @@ def test_the_paper_graph(tmp_path: Path) -> None:
     assert not any(jobs[n].kwargs["object_pointer"] for n in trains)
     pointed = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path, object_pointer=True), tmp_path, tmp_path)}
     assert all(pointed[n].kwargs["object_pointer"] for n in trains)
+    framed = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path, pointer_in_object_frame=True, t_execute=40),
+                                       tmp_path, tmp_path)}  # fmt: skip
+    assert all(framed[n].kwargs["pointer_in_object_frame"] for n in trains)
+    evals = [j for j in framed.values() if j.fn is _eval_job]
+    assert len(evals) == 7 * 4 + 3 and all(j.kwargs["t_execute"] == 40 for j in evals)
+    assert all(j.kwargs["t_execute"] == 10 for j in jobs.values() if j.fn is _eval_job)
 
 
 def test_unknown_stage_and_missing_inputs_are_refused(tmp_path: Path) -> None:

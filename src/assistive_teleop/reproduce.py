@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.jobgraph import Job, done_jobs, run_graph
 
@@ -73,6 +74,11 @@ class ReproduceCommand:
     object_pointer: bool = False
     """Give every model it trains the object pointer (beyond the paper; ModelConfig.object_pointer). A
     pretrained model without one, from an earlier run, gains it when fine-tuned."""
+    pointer_in_object_frame: bool = False
+    """Give every model it trains the object pointer with each object's offset in that object's own frame
+    (beyond the paper; ModelConfig.pointer_in_object_frame; results/cpu/table1_pointer_object/)."""
+    t_execute: int = spec.T_EXECUTE
+    """Actions executed per forecast in every evaluation (the paper: T_e = 10; results/cpu/t_execute/)."""
     ship_to: Path = Path("checkpoints")
     """Where stage ``ship`` puts each task's model (as <ship_to>/<preset>/<task>)."""
 
@@ -117,7 +123,7 @@ def _ship_job(source: Path, dest: Path, results: tuple[Path, ...], notes: str) -
     return {"checkpoint": str(dest), "card": str(card)}
 
 
-def _eval_job(**kwargs: Any) -> dict[str, Any]:
+def _eval_job(**kwargs: Any) -> dict[str, Any]:  # kwargs: EvalCommand's fields
     from assistive_teleop.eval.command import EvalCommand, run_eval
 
     summary = run_eval(EvalCommand(**kwargs, workers=1))
@@ -135,9 +141,8 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
     corpus = data / "pretrain_pick_place_sawyer.hdf5"
     pretrained = ckpt / "pretrained" / "best"
     # Budgets count CPU time: jobs share the machine, and scratch and fine-tuned models must get equal compute.
-    train = dict(
-        preset=cmd.preset, time_budget_min=ft_min, threads=1, budget_clock="cpu", object_pointer=cmd.object_pointer
-    )
+    pointer = dict(object_pointer=cmd.object_pointer, pointer_in_object_frame=cmd.pointer_in_object_frame)
+    train = dict(preset=cmd.preset, time_budget_min=ft_min, threads=1, budget_clock="cpu", **pointer)
     jobs = [
         Job("corpus", _collect_job, dict(
             task="pick_place", robot="Sawyer", episodes=cmd.corpus_episodes, seed=CORPUS_SEED, out=corpus,
@@ -145,7 +150,7 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
         )),
         Job("pretrain", _train_job, dict(
             kind="train", data=(corpus,), out=ckpt / "pretrained", preset=cmd.preset, time_budget_min=pre_min,
-            seed=0, threads=1, budget_clock="cpu", object_pointer=cmd.object_pointer,
+            seed=0, threads=1, budget_clock="cpu", **pointer,
         ), after=("corpus",)),
     ]  # fmt: skip
     for task in cmd.tasks:
@@ -167,6 +172,7 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
             jobs.append(Job(f"eval/{task}/{mode}", _eval_job, dict(
                 checkpoint=ckpt / "finetuned", scratch_checkpoint=ckpt / "scratch", tasks=(task,), modes=(mode,),
                 episodes=cmd.eval_episodes, seed_start=EVAL_SEED, out=root / "eval" / task / mode,
+                t_execute=cmd.t_execute,
             ), after=needs.get(mode, (f"train/{task}/finetuned",))))  # fmt: skip
     if "nut_round" in cmd.tasks:
         no_obj = ckpt / "no_object_loss" / "nut_round"
@@ -177,10 +183,12 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
             ), after=("pretrain", "demos/nut_round")),
             Job("ablation/eval", _eval_job, dict(
                 checkpoint=no_obj, tasks=("nut_round",), episodes=cmd.eval_episodes, seed_start=EVAL_SEED,
-                modes=("auto_pretrained",), out=results / "ablation_no_object_loss",
+                modes=("auto_pretrained",), out=results / "ablation_no_object_loss", t_execute=cmd.t_execute,
             ), after=("ablation/train",)),
         ]  # fmt: skip
-    transfer = dict(checkpoint=pretrained, tasks=("pick_place",), episodes=50, modes=("auto_pretrained",))
+    transfer = dict(
+        checkpoint=pretrained, tasks=("pick_place",), episodes=50, modes=("auto_pretrained",), t_execute=cmd.t_execute
+    )
     jobs += [
         Job("transfer/train_scenes", _eval_job, dict(
             transfer, seed_start=CORPUS_SEED, allow_seed_overlap=True, out=results / "transfer_train_scenes"
