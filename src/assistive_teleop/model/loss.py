@@ -10,7 +10,7 @@ import torch.nn.functional as F
 from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 
-__all__ = ["LossConfig", "box_corners", "corner_distance", "forecast_loss"]
+__all__ = ["LossConfig", "box_corners", "corner_distance", "forecast_loss", "quat_matrix"]
 
 # The eight corners of a unit box as signs, (8, 3), in the order of geometry.box_corners.
 _CORNER_SIGNS = torch.tensor(
@@ -30,7 +30,7 @@ class LossConfig:
             raise ConfigError(f"LossConfig.gripper_weight must be >= 0, got {self.gripper_weight}")
 
 
-def _quat_matrix(q: torch.Tensor) -> torch.Tensor:
+def quat_matrix(q: torch.Tensor) -> torch.Tensor:
     """Rotation matrices (..., 3, 3) of unit quaternions q (..., 4) in xyzw order.
 
     One matrix per pose rotates all eight corners: 3x faster (forward + backward) than rotating each corner
@@ -52,7 +52,7 @@ def box_corners(pose: torch.Tensor, extents: torch.Tensor) -> torch.Tensor:
     """
     half = 0.5 * extents.unsqueeze(-2)  # (..., 1, 3)
     local = _CORNER_SIGNS.to(pose.device, pose.dtype) * half  # (..., 8, 3)
-    rot = _quat_matrix(F.normalize(pose[..., 3:7], dim=-1, eps=1e-8))  # (..., 3, 3)
+    rot = quat_matrix(F.normalize(pose[..., 3:7], dim=-1, eps=1e-8))  # (..., 3, 3)
     return pose[..., None, :3] + local @ rot.transpose(-1, -2)  # (..., 8, 3)
 
 

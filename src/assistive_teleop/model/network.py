@@ -23,6 +23,7 @@ from torch import nn
 from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.model.config import ModelConfig
+from assistive_teleop.model.loss import quat_matrix
 from assistive_teleop.model.normalizer import Normalizer
 
 __all__ = ["ForecastTransformer"]
@@ -219,13 +220,6 @@ class ForecastTransformer(nn.Module):
         return state_out, action_out
 
 
-def _quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4, xyzw; broadcast), as geometry.quat_rotate."""
-    u, w = q[..., :3].expand_as(v), q[..., 3:]
-    t = 2.0 * torch.linalg.cross(u, v)
-    return v + w * t + torch.linalg.cross(u, t)
-
-
 def _point(
     out: torch.Tensor, seen: torch.Tensor, state_out: torch.Tensor, action_out: torch.Tensor, in_object_frame: bool
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -239,14 +233,15 @@ def _point(
     B, T, J = out.shape[0], out.shape[1], spec.NUM_SLOTS
     out = out.view(B, T, 2, _POINTER_WIDTH)
     objects = seen[:, spec.STATE_OBJECTS].view(B, J, spec.POSE_DIM)  # (B, J, 7)
-    present = torch.linalg.vector_norm(objects[..., 3:], dim=-1) > 1e-6  # (B, J)
+    quat = objects[..., 3:]  # (B, J, 4) xyzw, in the window frame; zero: absent
+    present = torch.linalg.vector_norm(quat, dim=-1) > 1e-6  # (B, J)
     gate = torch.tanh(out[..., :1]) * present.any(-1)[:, None, None, None]  # (B, T', 2, 1)
     # Absent slots: a finite -1e9 (not -inf), so that a row without objects stays finite (its gate is 0).
     w = out[..., 1 : 1 + J].masked_fill(~present[:, None, None], -1e9).softmax(-1)  # (B, T', 2, J)
     offsets = POINTER_OFFSET_SCALE * out[..., 1 + J :].reshape(B, T, 2, J, 3)  # (B, T', 2, J, 3) metres
-    if in_object_frame:  # rotate each object's offset by that object's orientation (xyzw, in the window frame)
-        quat = objects[..., 3:] / torch.linalg.vector_norm(objects[..., 3:], dim=-1, keepdim=True).clamp(min=1e-6)
-        offsets = _quat_rotate(quat[:, None, None], offsets)
+    if in_object_frame:  # rotate each object's offset by that object's orientation
+        rot = quat_matrix(F.normalize(quat, dim=-1, eps=1e-8))  # (B, J, 3, 3)
+        offsets = torch.einsum("bjkl,btojl->btojk", rot, offsets)  # (B, T', 2, J, 3)
     free = torch.stack([state_out[..., :3], action_out[..., :3]], dim=2)  # (B, T', 2, 3)
     at_object = objects[:, None, None, :, :3] + offsets - free[..., None, :]  # (B, T', 2, J, 3)
     pos = free + gate * (w[..., None] * at_object).sum(-2)  # (B, T', 2, 3)

@@ -86,10 +86,12 @@ def batch_to_torch(b: WindowBatch, device: torch.device) -> dict[str, torch.Tens
 
 
 # The parts a loaded model can gain, initialised so that its forecasts do not change: config field -> weights.
+# The pointer's frame has no weights of its own: it is a no-op only together with a new (zero) pointer.
 _GROWABLE = {
     "condition_on_actor": ("actor_emb.weight",),
     "use_offset_embedding": ("offset_emb.weight",),
     "object_pointer": ("pointer.weight", "pointer.bias"),
+    "pointer_in_object_frame": (),
 }
 
 
@@ -254,6 +256,7 @@ def train(
         "condition_on_actor": condition_on_actor,
         "use_offset_embedding": offset_embedding,
         "object_pointer": object_pointer or pointer_in_object_frame,
+        "pointer_in_object_frame": pointer_in_object_frame,
     }
     grow = [f for f, on in wanted.items() if on]
     torch.manual_seed(seed)
@@ -266,17 +269,12 @@ def train(
                 "or start from a model without the pointer"
             )
         model = with_added_parts(model, *grow)
-        if pointer_in_object_frame and not model.cfg.pointer_in_object_frame:  # pointer weights still zero
-            framed = ForecastTransformer(replace(model.cfg, pointer_in_object_frame=True), model.normalizer)
-            framed.load_state_dict(model.state_dict())
-            model = framed
         if model.cfg.block_size < preset.window:
             raise ConfigError(
                 f"--init model has block_size {model.cfg.block_size} < the preset's window {preset.window}"
             )
     else:
         cfg = replace(preset.model, **dict.fromkeys(grow, True))
-        cfg = replace(cfg, pointer_in_object_frame=pointer_in_object_frame or cfg.pointer_in_object_frame)
         stats_sampler = WindowSampler(
             train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
             anchor=preset.window_anchor,
