@@ -100,6 +100,41 @@ def test_gripper_check_holds_a_change_the_scene_does_not_bear_out(task, tiny_che
         ForecastController(Forecaster.load(tiny_checkpoint), gripper_check=0.0)
 
 
+class SlidingForecaster(CountingForecaster):
+    """The real forecaster with the gripper edited: every forecast puts the close ``lead`` steps after its start,
+    the slide of results/cpu/t_execute/ (each re-plan postpones the event by as much as time went on)."""
+
+    def __init__(self, inner: Forecaster, lead: int) -> None:
+        super().__init__(inner)
+        self.lead = lead
+
+    def forecast(self, history):  # type: ignore[override]
+        f = super().forecast(history)
+        actions = f.actions.copy()
+        actions[:, spec.ACTION_GRIPPER] = 0.0
+        actions[self.lead :, spec.ACTION_GRIPPER] = 1.0
+        return replace(f, actions=actions)
+
+
+def test_through_event_runs_a_forecast_through_the_gripper_change_a_re_plan_would_postpone(task, tiny_checkpoint):
+    def run(lead: int, through: int | None) -> tuple[list[int], list[float]]:
+        fc = SlidingForecaster(Forecaster.load(tiny_checkpoint), lead)
+        ctl = ForecastController(fc, t_execute=5, through_event=through)
+        grips: list[float] = []
+        run_autonomous(task, ctl, seed=7, max_steps=31, on_step=lambda s, a, m: grips.append(float(a[7])))
+        return fc.calls, grips
+
+    calls, grips = run(12, None)  # the paper's loop: every 5 steps the close moves 12 steps ahead again
+    assert calls == [1, 6, 11, 16, 21, 26] and max(grips) == 0.0
+    calls, grips = run(12, 20)  # the first forecast runs through its close (index 12, episode step 13)
+    assert calls[:2] == [1, 14] and grips.index(1.0) == 13
+    calls, grips = run(22, 20)  # a change beyond through_event does not hold the forecast
+    assert calls == [1, 6, 11, 16, 21, 26] and max(grips) == 0.0
+    for bad in (5, 10**6):
+        with pytest.raises(ConfigError, match="through_event"):
+            ForecastController(Forecaster.load(tiny_checkpoint), t_execute=5, through_event=bad)
+
+
 def test_operator_takes_over_on_a_grasp_away_from_the_object_and_not_on_one_at_it(task):
     task.reset(3)
     op = SimulatedOperator(task, make_expert("stack", 3), OperatorConfig())
@@ -304,6 +339,8 @@ def test_eval_executes_t_execute_actions_per_forecast(tiny_checkpoint):
     # Step 0 holds (empty history), then one forward pass per 20 executed steps.
     assert r.forward_passes == -(-(r.steps - 1) // 20)
     assert r.forward_passes < run_job(Job("stack", "auto_pretrained", 7, str(tiny_checkpoint))).forward_passes
+    with pytest.raises(ConfigError, match="through_event"):  # the job's through_event reaches the controller
+        run_job(Job("stack", "auto_pretrained", 7, str(tiny_checkpoint), t_execute=20, through_event=20))
 
 
 def test_eval_refuses_seeds_the_checkpoint_trained_on(tmp_path, tiny_checkpoint):

@@ -35,6 +35,9 @@ class EvalCommand:
     """Evaluate even on scenes the checkpoint trained on (for the paper's training-scene check only)."""
     t_execute: int = spec.T_EXECUTE
     """Actions executed per forecast before the next forward pass (the paper: T_e = 10)."""
+    through_event: int | None = None
+    """Steps: once T_e actions have run, keep executing the forecast through its first gripper change if that
+    lies within its first N steps (forecast.rollout.ForecastController; beyond the paper). None: the paper's loop."""
     gripper_check: float | None = None
     """Metres: execute a forecast's gripper change only where the scene is within this of what the forecast
     expected (forecast.rollout.ForecastController; beyond the paper). None: the paper's loop."""
@@ -77,7 +80,7 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
                 ckpts.setdefault(task, {})[mode] = str(path)
             ask = cmd.ask_threshold if mode == "assistive_ask" else None
             ckpt = None if path is None else str(path)
-            jobs += [Job(task, mode, s, ckpt, ask, cmd.gripper_check, cmd.t_execute) for s in seeds]  # type: ignore[arg-type]
+            jobs += [Job(task, mode, s, ckpt, ask, cmd.gripper_check, cmd.t_execute, cmd.through_event) for s in seeds]  # type: ignore[arg-type]
     t0 = time.time()
     results = list(run_jobs(jobs, workers=cmd.workers))
     meta = {

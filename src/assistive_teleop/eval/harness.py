@@ -41,6 +41,7 @@ class Job:
     ask_threshold: float | None = None  # m, mode assistive_ask only
     gripper_check: float | None = None  # m, ForecastController's gripper check (None: the paper's loop)
     t_execute: int = spec.T_EXECUTE  # actions executed per forecast
+    through_event: int | None = None  # ForecastController's through_event (None: the paper's loop)
 
 
 @dataclass(frozen=True)
@@ -150,7 +151,7 @@ def _run_episode(job: Job) -> EpisodeResult:
     if asking and job.ask_threshold is None:
         raise ConfigError("mode assistive_ask needs Job.ask_threshold (metres of forecast spread)")
     forecaster = _forecaster(job.checkpoint, uncertainty=asking)
-    controller = ForecastController(forecaster, t_execute=job.t_execute, gripper_check=job.gripper_check)
+    controller = ForecastController(forecaster, job.t_execute, job.gripper_check, job.through_event)
     if job.mode in ("auto_scratch", "auto_pretrained"):
         r = run_autonomous(task, controller, job.seed)
         return EpisodeResult(job.task, job.mode, job.seed, r.success, r.steps, 0.0, 0, r.forward_passes)

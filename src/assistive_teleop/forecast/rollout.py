@@ -33,20 +33,37 @@ class ForecastController:
     Otherwise the gripper keeps its command and the next step forecasts afresh from the real state. The
     reason (results/cpu/clock_stack/): the models close at about the step the demonstrations did, believing
     the block is 3 mm away when the hand is still 28 mm short of it.
+
+    ``through_event`` (steps; None: off, the paper's loop): beyond the paper, once T_e of a forecast's actions
+    have run, the forecast stays in force through its first gripper change if that change lies within its first
+    ``through_event`` steps; the next forward pass comes the step after it. The reason
+    (results/cpu/t_execute/): each re-plan tends to put the next grasp or release as far ahead as the last one
+    did, so with T_e = 10 the event slides along with time and is never executed.
     """
 
     def __init__(
-        self, forecaster: Forecaster, t_execute: int = spec.T_EXECUTE, gripper_check: float | None = None
+        self,
+        forecaster: Forecaster,
+        t_execute: int = spec.T_EXECUTE,
+        gripper_check: float | None = None,
+        through_event: int | None = None,
     ) -> None:
         if not 1 <= t_execute <= forecaster.future_steps:
             raise ConfigError(f"t_execute must be in 1..T_f={forecaster.future_steps}, got {t_execute}")
         if gripper_check is not None and not gripper_check > 0:
             raise ConfigError(f"gripper_check must be a positive distance in metres or None, got {gripper_check}")
+        if through_event is not None and not t_execute < through_event <= forecaster.future_steps:
+            raise ConfigError(
+                f"through_event must be in t_execute+1..T_f = {t_execute + 1}..{forecaster.future_steps} "
+                f"or None, got {through_event}"
+            )
         self.forecaster = forecaster
         self.t_execute = t_execute
         self.gripper_check = gripper_check
+        self.through_event = through_event
         self.history: History = forecaster.new_history()
         self.last_forecast: Forecast | None = None
+        self._event: int | None = None  # index of the last forecast's first gripper change, if any
         self.forward_passes = 0
         self.gripper_holds = 0  # gripper changes held back by the check, this episode
 
@@ -63,12 +80,22 @@ class ForecastController:
 
     def _forecast_is_stale(self) -> bool:
         f = self.last_forecast
-        return f is None or len(self.history) - f.start_step >= self.t_execute
+        if f is None:
+            return True
+        executed = len(self.history) - f.start_step
+        if executed < self.t_execute:
+            return False
+        upcoming = self._event is not None and executed <= self._event
+        return not (upcoming and self.through_event is not None and self._event < self.through_event)
 
     def forecast(self) -> Forecast:
-        """The current forecast, refreshed when T_e of its actions have been executed."""
+        """The current forecast, refreshed when T_e of its actions have been executed (or, with
+        ``through_event``, the step after its gripper change)."""
         if self._forecast_is_stale():
-            self.last_forecast = self.forecaster.forecast(self.history)
+            f = self.forecaster.forecast(self.history)
+            g = spec.ACTION_GRIPPER.start
+            changes = np.flatnonzero(f.actions[:, g] != self.history.last(1)[1][0, g])
+            self.last_forecast, self._event = f, (int(changes[0]) if changes.size else None)
             self.forward_passes += 1
         assert self.last_forecast is not None
         return self.last_forecast
