@@ -117,6 +117,13 @@ def test_the_paper_graph(tmp_path: Path) -> None:
     evals = [j for j in framed.values() if j.fn is _eval_job]
     assert len(evals) == 7 * 4 + 3 and all(j.kwargs["t_execute"] == 40 for j in evals)
     assert all(j.kwargs["t_execute"] == 10 for j in jobs.values() if j.fn is _eval_job)
+    stepped = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path, finetune_steps=930), tmp_path, tmp_path)}
+    models = [n for n in trains if n != "pretrain"]  # pretraining keeps its time budget
+    assert all(stepped[n].kwargs["steps"] == 930 and "time_budget_min" not in stepped[n].kwargs for n in models)
+    assert "steps" not in jobs["train/stack/finetuned"].kwargs
+    for bad in (ReproduceCommand(finetune_steps=0), ReproduceCommand(finetune_steps=930, finetune_min=12.0)):
+        with pytest.raises(ConfigError, match="finetune-steps"):
+            _jobs(bad, tmp_path, tmp_path)
 
 
 def test_unknown_stage_and_missing_inputs_are_refused(tmp_path: Path) -> None:

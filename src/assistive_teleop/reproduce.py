@@ -70,6 +70,10 @@ class ReproduceCommand:
     """Pretraining time budget in minutes (default: 35 for cpu, 2880 for paper)."""
     finetune_min: float | None = None
     """Per-model fine-tuning / scratch time budget in minutes (default: 12 for cpu, 240 for paper)."""
+    finetune_steps: int | None = None
+    """Instead of --finetune-min: every fine-tuned, scratch and ablation model trains for this many optimiser
+    steps (or stops early), so that the models do not depend on the machine's speed. A CPU-minute is not a fixed
+    amount of work: 12 gave about 1300 steps on session 5's machine (bf16) and 418 on session 17's (AVX2 only)."""
     eval_episodes: int = 50
     object_pointer: bool = False
     """Give every model it trains the object pointer (beyond the paper; ModelConfig.object_pointer). A
@@ -86,6 +90,12 @@ class ReproduceCommand:
 def _budgets(cmd: ReproduceCommand) -> tuple[float, float]:
     pre = cmd.pretrain_min if cmd.pretrain_min is not None else (35.0 if cmd.preset == "cpu" else 2880.0)
     ft = cmd.finetune_min if cmd.finetune_min is not None else (12.0 if cmd.preset == "cpu" else 240.0)
+    if cmd.finetune_steps is not None and (cmd.finetune_steps < 1 or cmd.finetune_min is not None):
+        raise ConfigError(
+            f"--finetune-steps must be a positive number of steps and replaces --finetune-min; got "
+            f"--finetune-steps {cmd.finetune_steps}"
+            + (f" with --finetune-min {cmd.finetune_min}" if cmd.finetune_min else "")
+        )
     return pre, ft
 
 
@@ -142,7 +152,9 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
     pretrained = ckpt / "pretrained" / "best"
     # Budgets count CPU time: jobs share the machine, and scratch and fine-tuned models must get equal compute.
     pointer = dict(object_pointer=cmd.object_pointer, pointer_in_object_frame=cmd.pointer_in_object_frame)
-    train = dict(preset=cmd.preset, time_budget_min=ft_min, threads=1, budget_clock="cpu", **pointer)
+    by_steps = cmd.finetune_steps is not None
+    budget = dict(steps=cmd.finetune_steps) if by_steps else dict(time_budget_min=ft_min, budget_clock="cpu")
+    train = dict(preset=cmd.preset, threads=1, **budget, **pointer)
     jobs = [
         Job("corpus", _collect_job, dict(
             task="pick_place", robot="Sawyer", episodes=cmd.corpus_episodes, seed=CORPUS_SEED, out=corpus,
@@ -246,7 +258,8 @@ def reproduce(cmd: ReproduceCommand) -> dict[str, Any]:
         "scratch_checkpoint": str(root / "checkpoints" / "scratch"),
         "seeds": [EVAL_SEED, EVAL_SEED + 56],
         "command": command,
-        "budgets_min": {"pretrain": pre_min, "per_model": ft_min},
+        "budgets_min": {"pretrain": pre_min, "per_model": None if cmd.finetune_steps is not None else ft_min},
+        "per_model_steps": cmd.finetune_steps,
     }
 
     def refresh(name: str, _: dict[str, Any]) -> None:
