@@ -116,7 +116,12 @@ def test_the_paper_graph(tmp_path: Path) -> None:
     assert all(framed[n].kwargs["pointer_in_object_frame"] for n in trains)
     evals = [j for j in framed.values() if j.fn is _eval_job]
     assert len(evals) == 7 * 4 + 3 and all(j.kwargs["t_execute"] == 40 for j in evals)
-    assert all(j.kwargs["t_execute"] == 10 for j in jobs.values() if j.fn is _eval_job)
+    assert all(j.kwargs["t_execute"] == 10 and j.kwargs["through_event"] is None
+               for j in jobs.values() if j.fn is _eval_job)  # fmt: skip
+    through = _jobs(ReproduceCommand(out=tmp_path, t_execute=40, through_event=80), tmp_path, tmp_path)
+    assert all(j.kwargs["through_event"] == 80 for j in through if j.fn is _eval_job)
+    with pytest.raises(ConfigError, match="through-event 40 must be more than --t-execute 40"):
+        _jobs(ReproduceCommand(out=tmp_path, t_execute=40, through_event=40), tmp_path, tmp_path)
     stepped = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path, finetune_steps=930), tmp_path, tmp_path)}
     models = [n for n in trains if n != "pretrain"]  # pretraining keeps its time budget
     assert all(stepped[n].kwargs["steps"] == 930 and "time_budget_min" not in stepped[n].kwargs for n in models)

@@ -15,12 +15,13 @@ import pytest
 
 from assistive_teleop import spec
 from assistive_teleop.data.store import EpisodeStore
-from assistive_teleop.errors import CheckpointError, TeleopInputError
+from assistive_teleop.errors import CheckpointError, ConfigError, TeleopInputError
 from assistive_teleop.experts import make_expert
 from assistive_teleop.sim import make_task
 from assistive_teleop.teleop.session import (
     ControlLoop,
     ExpertPolicy,
+    ForecastPolicy,
     Mode,
     SessionConfig,
     TeleopSession,
@@ -267,6 +268,17 @@ def test_control_loop_runs_at_20hz(task) -> None:
 def test_missing_checkpoint_says_what_to_do(tmp_path: Path) -> None:
     with pytest.raises(CheckpointError, match="--robot expert"):
         load_forecast_policy(tmp_path / "nope")
+
+
+def test_the_apps_forecast_policy_takes_through_event(tiny_checkpoint: Path) -> None:
+    """``teleop --through-event N`` reaches the app's controller, and a value it cannot honour is refused."""
+    policy = load_forecast_policy(tiny_checkpoint, t_execute=4, through_event=12)
+    assert isinstance(policy, ForecastPolicy)
+    assert (policy.controller.t_execute, policy.controller.through_event) == (4, 12)
+    plain = load_forecast_policy(tiny_checkpoint)
+    assert isinstance(plain, ForecastPolicy) and plain.controller.through_event is None
+    with pytest.raises(ConfigError, match="through_event"):
+        load_forecast_policy(tiny_checkpoint, t_execute=4, through_event=4)
 
 
 def test_a_failed_save_in_the_app_pauses_and_keeps_the_episode(task, tmp_path: Path) -> None:

@@ -83,6 +83,10 @@ class ReproduceCommand:
     (beyond the paper; ModelConfig.pointer_in_object_frame; results/cpu/table1_pointer_object/)."""
     t_execute: int = spec.T_EXECUTE
     """Actions executed per forecast in every evaluation (the paper: T_e = 10; results/cpu/t_execute/)."""
+    through_event: int | None = None
+    """Every evaluation keeps a forecast in force through its first gripper change within this many steps, once
+    T_e of its actions ran (beyond the paper; ForecastController; results/cpu/through_event/). None: the paper's
+    loop."""
     ship_to: Path = Path("checkpoints")
     """Where stage ``ship`` puts each task's model (as <ship_to>/<preset>/<task>)."""
 
@@ -95,6 +99,11 @@ def _budgets(cmd: ReproduceCommand) -> tuple[float, float]:
             f"--finetune-steps must be a positive number of steps and replaces --finetune-min; got "
             f"--finetune-steps {cmd.finetune_steps}"
             + (f" with --finetune-min {cmd.finetune_min}" if cmd.finetune_min else "")
+        )
+    if cmd.through_event is not None and cmd.through_event <= cmd.t_execute:
+        raise ConfigError(
+            f"--through-event {cmd.through_event} must be more than --t-execute {cmd.t_execute}: it is how far into "
+            "a forecast its gripper change may lie and still be executed without a new forward pass"
         )
     return pre, ft
 
@@ -155,6 +164,7 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
     by_steps = cmd.finetune_steps is not None
     budget = dict(steps=cmd.finetune_steps) if by_steps else dict(time_budget_min=ft_min, budget_clock="cpu")
     train = dict(preset=cmd.preset, threads=1, **budget, **pointer)
+    loop = dict(t_execute=cmd.t_execute, through_event=cmd.through_event)  # how every evaluation runs a forecast
     jobs = [
         Job("corpus", _collect_job, dict(
             task="pick_place", robot="Sawyer", episodes=cmd.corpus_episodes, seed=CORPUS_SEED, out=corpus,
@@ -184,7 +194,7 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
             jobs.append(Job(f"eval/{task}/{mode}", _eval_job, dict(
                 checkpoint=ckpt / "finetuned", scratch_checkpoint=ckpt / "scratch", tasks=(task,), modes=(mode,),
                 episodes=cmd.eval_episodes, seed_start=EVAL_SEED, out=root / "eval" / task / mode,
-                t_execute=cmd.t_execute,
+                **loop,
             ), after=needs.get(mode, (f"train/{task}/finetuned",))))  # fmt: skip
     if "nut_round" in cmd.tasks:
         no_obj = ckpt / "no_object_loss" / "nut_round"
@@ -195,12 +205,10 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
             ), after=("pretrain", "demos/nut_round")),
             Job("ablation/eval", _eval_job, dict(
                 checkpoint=no_obj, tasks=("nut_round",), episodes=cmd.eval_episodes, seed_start=EVAL_SEED,
-                modes=("auto_pretrained",), out=results / "ablation_no_object_loss", t_execute=cmd.t_execute,
+                modes=("auto_pretrained",), out=results / "ablation_no_object_loss", **loop,
             ), after=("ablation/train",)),
         ]  # fmt: skip
-    transfer = dict(
-        checkpoint=pretrained, tasks=("pick_place",), episodes=50, modes=("auto_pretrained",), t_execute=cmd.t_execute
-    )
+    transfer = dict(checkpoint=pretrained, tasks=("pick_place",), episodes=50, modes=("auto_pretrained",), **loop)
     jobs += [
         Job("transfer/train_scenes", _eval_job, dict(
             transfer, seed_start=CORPUS_SEED, allow_seed_overlap=True, out=results / "transfer_train_scenes"

@@ -187,10 +187,12 @@ def load_forecast_policy(
     t_execute: int = spec.T_EXECUTE,
     task: str | None = None,
     uncertainty: bool = False,
+    through_event: int | None = None,
 ) -> RobotPolicy:
     """The ``ForecastController`` over the forecaster in ``checkpoint`` (default: the shipped CPU checkpoint).
 
     ``uncertainty``: the forecaster also estimates its spread (``Forecast.spread``: the tube, ask-for-help).
+    ``through_event``: ``ForecastController``'s (None: the paper's loop).
     """
     path = Path(checkpoint) if checkpoint is not None else default_checkpoint(task)
     if not path.exists():
@@ -201,7 +203,8 @@ def load_forecast_policy(
     from assistive_teleop.forecast.forecaster import Forecaster
     from assistive_teleop.forecast.rollout import ForecastController
 
-    return ForecastPolicy(ForecastController(Forecaster.load(path, uncertainty=uncertainty), t_execute=t_execute))
+    forecaster = Forecaster.load(path, uncertainty=uncertainty)
+    return ForecastPolicy(ForecastController(forecaster, t_execute=t_execute, through_event=through_event))
 
 
 # ---- configuration -----------------------------------------------------------------------------------------

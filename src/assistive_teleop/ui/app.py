@@ -63,6 +63,9 @@ class AppConfig:
     in --out (0 for a new store), so a new session does not record the same scenes again."""
     t_execute: int = spec.T_EXECUTE
     """Forecast actions executed per forward pass (T_e, paper §4.2)."""
+    through_event: int | None = None
+    """Steps: once T_e actions ran, keep executing the forecast through its first gripper change if it lies within
+    its first N steps, so that a re-plan cannot postpone a grasp (beyond the paper; results/cpu/through_event/)."""
     uncertainty: bool = False
     """Estimate how sure the forecast is and draw it as a tube around the blue path (one batched forward pass)."""
     ask_for_help: float | None = None
@@ -338,6 +341,7 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
             t_execute=config.t_execute,
             task=config.task,
             uncertainty=config.uncertainty or config.ask_for_help is not None,
+            through_event=config.through_event,
         )  # fails early
     out = config.out if config.out is not None else Path(f"collected_{config.task}.hdf5")
     out.parent.mkdir(parents=True, exist_ok=True)
