@@ -85,8 +85,10 @@ class ForecastController:
         executed = len(self.history) - f.start_step
         if executed < self.t_execute:
             return False
-        upcoming = self._event is not None and executed <= self._event
-        return not (upcoming and self.through_event is not None and self._event < self.through_event)
+        event, through = self._event, self.through_event
+        if event is None or through is None:
+            return True
+        return not executed <= event < through  # stays in force up to and through an upcoming gripper change
 
     def forecast(self) -> Forecast:
         """The current forecast, refreshed when T_e of its actions have been executed (or, with
