@@ -96,3 +96,21 @@ def test_operator_flags_tells_a_flag_in_the_executed_part_from_one_beyond_the_re
     f.actions[:, :3] = np.arange(150)[:, None] * np.array([0.001, 0.0, 0.0])  # moving along x, 1 mm per step
     assert grasp_error(f, [0.015, 0.0, 0.01]) == [0.005, 0.0, -0.01]  # closes at x = 0.020
     assert grasp_error(forecast(None), [0.0, 0.0, 0.0]) is None
+
+
+def test_paired_counts_scenes_solved_by_one_setting_only_and_signs_them() -> None:
+    import pytest
+
+    from assistive_teleop.eval.harness import EpisodeResult
+
+    paired = _script("paired")
+    ep = lambda seed, ok, mode="auto_pretrained": EpisodeResult("kit_hexagon", mode, seed, ok, 500, 0.0, 0, 10)  # noqa: E731
+    a = [ep(0, True), ep(1, False), ep(2, False), ep(3, True), ep(9, True)]  # seed 9 is A's alone: not compared
+    b = [ep(0, True), ep(1, True), ep(2, True), ep(3, False), ep(4, True, "assistive")]
+    row = paired.compare(a, b, "auto_pretrained")["kit_hexagon"]
+    assert (row["scenes"], row["a"], row["b"], row["both"], row["only_a"], row["only_b"]) == (4, 2, 3, 1, 1, 2)
+    assert row["p"] == pytest.approx(1.0)  # 1 of 3 discordant: P(<=1 or >=2 of 3) = 1
+    assert paired.sign_test(0, 8) == pytest.approx(2 / 256)
+    assert paired.sign_test(0, 0) == 1.0
+    with pytest.raises(ValueError, match="share no"):
+        paired.compare(a, b, "assistive")
