@@ -9,7 +9,8 @@
 # for 930 optimiser steps with --pointer-in-object-frame (a fixed step count, not a CPU-minute budget, so the
 # model does not depend on the machine's speed), evaluates auto_pretrained on the 20 dev scenes
 # (seeds 3000000-3000019) at each DEV setting, then on Table 1's scenes (seeds 2000000-, 50, 57 for
-# itch_scratch) at each TABLE1 setting. MODES="auto_pretrained assistive" evaluates more modes.
+# itch_scratch) at each TABLE1 setting. MODES="auto_pretrained assistive" evaluates more modes; SEED=K fine-tunes
+# with seed K instead of 0 (the demonstrations stay seed 0's).
 # Outputs under $R (default runs/through_event): data/, ft/, dev/TASK/teT_thN/, table1/TASK/teT_thN/.
 # Resumable: a finished collection, training or evaluation is not redone.
 set -euo pipefail
@@ -17,6 +18,7 @@ cd "$(dirname "$0")/.."
 A=".venv/bin/assistive-teleop"
 R="${R:-runs/through_event}"
 MODES="${MODES:-auto_pretrained}"
+SEED="${SEED:-0}"
 if [ "${1:-}" = "--table" ]; then
   exec .venv/bin/python - "$R" "te${2%%:*}_th${2##*:}" "$3" "$2" <<'PY'
 import sys
@@ -39,7 +41,7 @@ if [ ! -f "$R/data/$task.done" ]; then
 fi
 if [ ! -f "$R/ft/$task.done" ]; then
   $A finetune --init checkpoints/cpu/pretrained --data "$R/data/$task.hdf5" --out "$R/ft/$task" --preset cpu \
-    --steps 930 --warmup-steps 0 --seed 0 --threads 1 --pointer-in-object-frame > "$R/logs/ft_$task.log" 2>&1
+    --steps 930 --warmup-steps 0 --seed "$SEED" --threads 1 --pointer-in-object-frame > "$R/logs/ft_$task.log" 2>&1
   touch "$R/ft/$task.done"
 fi
 evaluate() {  # SCENES SEED_START EPISODES T_E N
