@@ -247,6 +247,42 @@ def test_unreadable_demo_link_in_the_main_file_is_repaired_from_the_journal(tmp_
         assert sorted(f["data"]) == ["demo_0", "demo_1"]
 
 
+def _damage_first_link_message(path: Path) -> None:
+    """Overwrite the version byte of the first link message in ``path`` (a link message is type 0x06 of an
+    object header: ``06 <size: 2 bytes> <flags> 01 <link flags> <name length> demo_N``), as a write cut short
+    can leave it. HDF5 then fails the header's checksum where it reads the ``data`` group's links."""
+    raw = bytearray(path.read_bytes())
+    at = re.search(rb"\x06..\x00\x01\x00\x06demo_\d", raw, flags=re.DOTALL)
+    assert at is not None, "no link message found: the store's layout changed; find another byte to damage"
+    raw[at.start() + 4] = 0x07
+    path.write_bytes(bytes(raw))
+
+
+def test_main_file_whose_demo_list_cannot_be_read_is_rebuilt_or_refused_clearly(tmp_path: Path) -> None:
+    # What a kill -9 during an append left once (CI, session 19): a main file that opens, but whose 'data'
+    # group fails with "Link iteration failed (bad version number for message)" when its demos are listed.
+    # The same kind of damage made here (a link message's version byte) fails the header's checksum instead.
+    path = tmp_path / "s.hdf5"
+    with EpisodeStore.open(path, "a") as store:
+        for i in range(3):
+            store.append(make_episode(i, T=20))
+    _damage_first_link_message(path)
+    with h5py.File(path, "r") as f, pytest.raises((KeyError, RuntimeError)):  # real damage: h5py cannot list
+        list(f["data"])
+    alone = tmp_path / "alone" / "s.hdf5"  # the same damaged file without its journal
+    alone.parent.mkdir()
+    shutil.copy(path, alone)
+    with EpisodeStore.open(path) as store:  # with the journal: read from it, and the main file rebuilt
+        assert store.names() == ["demo_0", "demo_1", "demo_2"]
+    with h5py.File(path, "r") as f:
+        assert sorted(f["data"]) == ["demo_0", "demo_1", "demo_2"]
+    with pytest.raises(DatasetError, match=r"list of demos cannot be read.*restore a copy"):
+        EpisodeStore.open(alone)
+    with pytest.raises(DatasetError, match=r"list of demos cannot be read"):  # and appending refuses it too
+        EpisodeStore.open(alone, "a")
+    assert alone.exists() and not (alone.parent / "s.hdf5.journal" / "demo_0.h5").exists()
+
+
 WRITER = textwrap.dedent(
     """
     import sys

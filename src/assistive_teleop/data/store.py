@@ -273,6 +273,19 @@ def _json_attr(text: str, where: str) -> dict[str, Any]:
     return value
 
 
+# What h5py raises on a file whose metadata a killed writer left half-written (a bad checksum, "bad version
+# number for message" while listing a group's links): the file opens, but its demo list cannot be read.
+_DAMAGE = (OSError, KeyError, RuntimeError)
+
+
+def _damaged(path: Path, e: Exception) -> DatasetError:
+    return DatasetError(
+        f"{path}: its list of demos cannot be read ({e}); a writer was probably killed while appending. If a "
+        f"'{path.name}.journal' directory sits beside it, EpisodeStore.open(path, 'a') rebuilds the file from it; "
+        "otherwise restore a copy."
+    )
+
+
 def _complete_demos(data: h5py.Group) -> dict[int, h5py.Group]:
     """Demo groups of a main file whose write finished (``num_samples`` is written last).
 
@@ -284,6 +297,15 @@ def _complete_demos(data: h5py.Group) -> dict[int, h5py.Group]:
         if m and g is not None and "num_samples" in g.attrs:
             out[int(m.group(1))] = g
     return out
+
+
+def _store_demos(f: h5py.File, path: Path) -> tuple[h5py.Group, dict[int, h5py.Group]]:
+    """The ``data`` group and complete demos of our store file ``f``; a DatasetError if it is foreign or damaged."""
+    try:
+        data = check_store_file(f, path)
+        return data, _complete_demos(data)
+    except _DAMAGE as e:
+        raise _damaged(path, e) from e
 
 
 # ---- the store ----------------------------------------------------------------------------------------------
@@ -356,8 +378,8 @@ class EpisodeStore:
     def _open_for_append(self, env_args: dict[str, Any] | None) -> None:
         had_journal = self.journal.is_dir()
         if self.path.exists() and not had_journal:
-            with open_hdf5(self.path) as f:  # refuse a foreign file before creating anything beside it
-                check_store_file(f, self.path)
+            with open_hdf5(self.path) as f:  # refuse a foreign or damaged file before creating anything beside it
+                _store_demos(f, self.path)
         self.journal.mkdir(parents=True, exist_ok=True)
         if not self._try_lock():
             raise DatasetError(
@@ -392,11 +414,16 @@ class EpisodeStore:
                 return  # unreadable, but the journal has everything: _sync_main rebuilds it
             raise
         with f:
-            data = check_store_file(f, self.path)
+            try:
+                data, complete = _store_demos(f, self.path)
+            except DatasetError as e:
+                if self._journal_indices() and isinstance(e.__cause__, _DAMAGE):
+                    return  # damaged, but the journal has everything: _sync_main rebuilds it
+                raise
             have = set(self._journal_indices())
             if "env_args" in data.attrs and not (self.journal / "env_args.json").exists():
                 _atomic_write_text(self.journal / "env_args.json", str(data.attrs["env_args"]))
-            for index, g in sorted(_complete_demos(data).items()):
+            for index, g in sorted(complete.items()):
                 if index in have:
                     continue
                 tmp = self._journal_file(index).with_suffix(".h5.tmp")
@@ -419,9 +446,9 @@ class EpisodeStore:
                     self.close()
             return
         with open_hdf5(self.path) as f:
-            data = check_store_file(f, self.path)
+            data, complete = _store_demos(f, self.path)
             self._env_args = _json_attr(str(data.attrs.get("env_args", "{}")), f"{self.path}: data.attrs['env_args']")
-            for index, g in _complete_demos(data).items():
+            for index, g in complete.items():
                 self._entries[index] = _entry_of(index, g)
         self._entries = dict(sorted(self._entries.items()))
 
@@ -468,8 +495,14 @@ class EpisodeStore:
             self._rebuild_main()
             return
         try:
-            data = check_store_file(f, self.path)  # a foreign file at our path is refused, never overwritten
-            complete = _complete_demos(data)
+            try:  # a foreign file at our path is refused, never overwritten; a damaged one of ours is rebuilt
+                data, complete = _store_demos(f, self.path)
+            except DatasetError as e:
+                if not isinstance(e.__cause__, _DAMAGE):
+                    raise
+                f.close()
+                self._rebuild_main()
+                return
             if set(complete) - want:
                 return  # demos the journal lacks (files removed by hand): never drop them; 'a' mode adopts them
             missing = sorted(want - set(complete))
@@ -484,7 +517,7 @@ class EpisodeStore:
                     self._copy_into(data, index)
                 self._write_index(data, f)
                 f.flush()
-            except (OSError, KeyError, RuntimeError):  # a main file too damaged to patch: write it afresh
+            except _DAMAGE:  # a main file too damaged to patch: write it afresh
                 f.close()
                 self._rebuild_main()
                 return
@@ -540,7 +573,7 @@ class EpisodeStore:
             try:
                 self._append_to_main(index)
                 return name
-            except (OSError, KeyError, ValueError, DatasetError):  # the main file is odd: full check / rebuild
+            except (*_DAMAGE, ValueError, DatasetError):  # the main file is odd: full check / rebuild
                 self._main_synced = False
         self._sync_main()
         return name
