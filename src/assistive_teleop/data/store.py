@@ -278,12 +278,15 @@ def _json_attr(text: str, where: str) -> dict[str, Any]:
 _DAMAGE = (OSError, KeyError, RuntimeError)
 
 
-def _damaged(path: Path, e: Exception) -> DatasetError:
-    return DatasetError(
-        f"{path}: its list of demos cannot be read ({e}); a writer was probably killed while appending. If a "
-        f"'{path.name}.journal' directory sits beside it, EpisodeStore.open(path, 'a') rebuilds the file from it; "
-        "otherwise restore a copy."
-    )
+class _DamagedStore(DatasetError):
+    """One of our store files whose demo list cannot be read: rebuilt where a journal has its demos."""
+
+    def __init__(self, path: Path, e: Exception) -> None:
+        super().__init__(
+            f"{path}: its list of demos cannot be read ({e}); a writer was probably killed while appending. If a "
+            f"'{path.name}.journal' directory sits beside it, EpisodeStore.open(path, 'a') rebuilds the file from "
+            "it; otherwise restore a copy."
+        )
 
 
 def _complete_demos(data: h5py.Group) -> dict[int, h5py.Group]:
@@ -300,12 +303,13 @@ def _complete_demos(data: h5py.Group) -> dict[int, h5py.Group]:
 
 
 def _store_demos(f: h5py.File, path: Path) -> tuple[h5py.Group, dict[int, h5py.Group]]:
-    """The ``data`` group and complete demos of our store file ``f``; a DatasetError if it is foreign or damaged."""
+    """The ``data`` group and complete demos of our store file ``f``: a DatasetError if it is foreign, a
+    _DamagedStore if it is ours but damaged."""
     try:
         data = check_store_file(f, path)
         return data, _complete_demos(data)
     except _DAMAGE as e:
-        raise _damaged(path, e) from e
+        raise _DamagedStore(path, e) from e
 
 
 # ---- the store ----------------------------------------------------------------------------------------------
@@ -416,8 +420,8 @@ class EpisodeStore:
         with f:
             try:
                 data, complete = _store_demos(f, self.path)
-            except DatasetError as e:
-                if self._journal_indices() and isinstance(e.__cause__, _DAMAGE):
+            except _DamagedStore:
+                if self._journal_indices():
                     return  # damaged, but the journal has everything: _sync_main rebuilds it
                 raise
             have = set(self._journal_indices())
@@ -497,9 +501,7 @@ class EpisodeStore:
         try:
             try:  # a foreign file at our path is refused, never overwritten; a damaged one of ours is rebuilt
                 data, complete = _store_demos(f, self.path)
-            except DatasetError as e:
-                if not isinstance(e.__cause__, _DAMAGE):
-                    raise
+            except _DamagedStore:
                 f.close()
                 self._rebuild_main()
                 return
