@@ -224,7 +224,10 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
             _wait(lambda: session.mode is Mode.ROBOT, "hand back")
             n_handback = len(session.rec)
             _wait(lambda: len(session.rec) >= n_handback + 10, "robot steps after hand-back")
-            page.get_by_role("button", name="Save (S)").click()
+            # Saving loads the next scene, which can keep a loaded machine's page busy for longer than click()'s
+            # wait for a navigation it thinks the click scheduled (CI: "waiting for scheduled navigations to
+            # finish", 30 s timeout, after "click action done"); the save itself is what the test waits for.
+            page.get_by_role("button", name="Save (S)").click(no_wait_after=True)
             _wait(lambda: session.saved == 1, "the save")
             browser.close()
     finally:
