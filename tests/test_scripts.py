@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 from types import ModuleType
 
@@ -16,6 +17,7 @@ def _script(name: str) -> ModuleType:
     module_spec = importlib.util.spec_from_file_location(name, path)
     assert module_spec is not None and module_spec.loader is not None
     module = importlib.util.module_from_spec(module_spec)
+    sys.modules[name] = module  # dataclasses look their module up while the class is being made
     module_spec.loader.exec_module(module)
     return module
 
@@ -114,3 +116,30 @@ def test_paired_counts_scenes_solved_by_one_setting_only_and_signs_them() -> Non
     assert paired.sign_test(0, 0) == 1.0
     with pytest.raises(ValueError, match="share no"):
         paired.compare(a, b, "assistive")
+
+
+def test_phases_reads_the_grasp_in_the_object_frame_the_carry_and_the_gap_from_ee_relative_states() -> None:
+    phases = _script("phases").phases
+    T, t_close = 40, 10
+    yaw = geometry.quat_from_yaw(np.pi / 2)  # entity 0 turned 90 deg: its x axis is the world's y
+    obj = np.tile(np.concatenate([[0.5, 0.0, 0.8], yaw]), (T, 1))
+    goal = np.tile(np.concatenate([[0.5, 0.3, 1.0], geometry.quat_from_yaw(0.0)]), (T, 1))
+    ee = np.tile(np.concatenate([[0.5, -0.05, 0.82], geometry.quat_from_yaw(0.3)]), (T, 1))
+    carry = np.linspace(0.0, 0.2, T - t_close)[:, None] * np.array([0.0, 1.0, 0.5]) / np.linalg.norm([0, 1, 0.5])
+    obj[t_close:, :3] += carry  # after the close the object travels 200 mm with the hand
+    ee[t_close:, :3] += carry
+    states = np.zeros((T, spec.STATE_DIM))
+    states[:, spec.STATE_EE_POSE] = ee
+    states[:, spec.object_slice(0)] = geometry.relative_pose(ee, obj)
+    states[:, spec.object_slice(1)] = geometry.relative_pose(ee, goal)
+    actions = np.zeros((T, spec.ACTION_DIM))
+    actions[t_close:, 7] = 1.0
+    p = phases(states, actions, success=False)
+    assert p.close_step == t_close
+    # the hand 5 cm along world -y from the object = 5 cm along the object's own -x; 2 cm above
+    np.testing.assert_allclose(p.grasp_offset, [-0.05, 0.0, 0.02], atol=1e-9)
+    assert abs(p.moved_mm - 200.0) < 1e-6
+    closest = np.min(np.linalg.norm(obj[:, :3] - goal[:, :3], axis=1))
+    assert abs(p.gap_mm - 1000 * closest) < 1e-6 and p.gap_step == T - 1
+    never = phases(states, np.zeros_like(actions), success=False)
+    assert never.close_step is None and never.grasp_offset is None and never.moved_mm == 0.0
