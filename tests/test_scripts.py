@@ -133,6 +133,7 @@ def test_phases_reads_the_grasp_in_the_object_frame_the_carry_and_the_gap_from_e
     states[:, spec.object_slice(0)] = geometry.relative_pose(ee, obj)
     states[:, spec.object_slice(1)] = geometry.relative_pose(ee, goal)
     actions = np.zeros((T, spec.ACTION_DIM))
+    actions[:, spec.ACTION_POSE] = ee + np.array([0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0])  # 1 cm ahead along world y
     actions[t_close:, 7] = 1.0
     p = phases(states, actions, success=False)
     assert p.close_step == t_close
@@ -142,4 +143,5 @@ def test_phases_reads_the_grasp_in_the_object_frame_the_carry_and_the_gap_from_e
     closest = np.min(np.linalg.norm(obj[:, :3] - goal[:, :3], axis=1))
     assert abs(p.gap_mm - 1000 * closest) < 1e-6 and p.gap_step == T - 1
     never = phases(states, np.zeros_like(actions), success=False)
+    np.testing.assert_allclose(p.target_offset, [-0.04, 0.0, 0.02], atol=1e-9)  # world +y: the object's +x
     assert never.close_step is None and never.grasp_offset is None and never.moved_mm == 0.0

@@ -439,3 +439,26 @@ def test_the_app_refuses_a_non_positive_finetune_budget_before_serving(tmp_path:
     with pytest.raises(ConfigError, match="--finetune-after"):
         run_app(AppConfig(out=tmp_path / "c.hdf5", finetune_after=0.0), serve_for=0.1)
     assert not (tmp_path / "c.hdf5").exists()
+
+
+def test_pointer_lr_scale_multiplies_the_pointers_first_step_and_leaves_every_other_weight_as_it_was(
+    tmp_path: Path,
+) -> None:
+    base = tmp_path / "base"  # a model whose pointer has learned a little, so every pointer weight gets a gradient
+    train(TINY, TRAIN, VALID, base, steps=3, progress=False, object_pointer=True)
+    start = load_checkpoint(base / "last").model.state_dict()
+    moved = {}
+    for scale in (1.0, 10.0):
+        out = tmp_path / f"scale{scale}"
+        train(TINY, TRAIN, VALID, out, init=base / "last", steps=1, progress=False, pointer_lr_scale=scale)
+        after = load_checkpoint(out / "last").model.state_dict()
+        moved[scale] = {k: (after[k] - start[k]).abs() for k in start}
+    for k in start:
+        if k.startswith("pointer."):
+            assert moved[1.0][k].max() > 0, k  # (the rows of absent object slots get no gradient)
+            # AdamW's first step is lr * g / |g| per weight (plus weight decay): 10x the rate, 10x the step
+            np.testing.assert_allclose(moved[10.0][k], 10 * moved[1.0][k], rtol=0.02, atol=1e-7)
+        else:
+            assert torch.equal(moved[10.0][k], moved[1.0][k]), k
+    with pytest.raises(ConfigError, match="needs the object pointer"):
+        train(TINY, TRAIN, VALID, tmp_path / "x", steps=1, progress=False, pointer_lr_scale=10.0)

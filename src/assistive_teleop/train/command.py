@@ -72,6 +72,9 @@ class _SharedOptions:
     pointer_in_object_frame: bool = False
     """With the object pointer (implied): express each object's offset in that object's own frame, so that a
     grasp point fixed on the object turns with it (beyond the paper, ModelConfig.pointer_in_object_frame)."""
+    pointer_lr_scale: float = 1.0
+    """Multiply the learning rate of the object pointer's weights by this (a pointer added at fine-tuning starts
+    shut and has only the fine-tuning's steps to open; results/cpu/humanoid_grasp/)."""
     window_anchor: Literal["start", "forecast"] = "start"
     """Where training windows start: "start" uniformly over the episode, "forecast" as the rollout places them
     (a window with a short past starts at the episode's first step; data.windows.WindowSampler)."""
@@ -286,7 +289,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
         preset, train_eps, valid_eps, cmd.out, init=cmd.init, steps=cmd.steps, time_budget_s=budget,
         budget_clock=cmd.budget_clock, seed=cmd.seed, record=record, condition_on_actor=cmd.condition_on_actor,
         offset_embedding=cmd.offset_embedding, object_pointer=cmd.object_pointer,
-        pointer_in_object_frame=cmd.pointer_in_object_frame,
+        pointer_in_object_frame=cmd.pointer_in_object_frame, pointer_lr_scale=cmd.pointer_lr_scale,
     )  # fmt: skip
     v = result.best_valid
     print(

@@ -182,6 +182,20 @@ def _max_over_ranks(value: float, world: int, device: torch.device) -> float:
     return float(t.item())
 
 
+def _param_groups(model: ForecastTransformer, pointer_lr_scale: float) -> list[dict[str, Any]]:
+    """AdamW's parameter groups: one, or with ``pointer_lr_scale`` != 1 the pointer's weights in a second group
+    whose ``lr_scale`` multiplies the schedule's rate."""
+    if pointer_lr_scale == 1.0:
+        return [{"params": list(model.parameters()), "lr_scale": 1.0}]
+    if model.pointer is None:
+        raise ConfigError("pointer_lr_scale needs the object pointer (--object-pointer or --pointer-in-object-frame)")
+    pointer = {id(p) for p in model.pointer.parameters()}
+    return [
+        {"params": [p for p in model.parameters() if id(p) not in pointer], "lr_scale": 1.0},
+        {"params": list(model.pointer.parameters()), "lr_scale": pointer_lr_scale},
+    ]
+
+
 def _fixed_windows(episodes: Sequence[Episode], preset: TrainPreset, n: int, seed: int) -> list[WindowBatch]:
     cfg = preset.model
     sampler = WindowSampler(
@@ -227,6 +241,7 @@ def train(
     offset_embedding: bool = False,
     object_pointer: bool = False,
     pointer_in_object_frame: bool = False,
+    pointer_lr_scale: float = 1.0,
 ) -> TrainResult:
     """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
 
@@ -237,7 +252,9 @@ def train(
     ``object_pointer`` the object pointer (``ModelConfig.object_pointer``); an ``init`` model without them
     gains them, initialised as no-ops. ``pointer_in_object_frame`` (implies ``object_pointer``) expresses the
     pointer's offsets in each object's frame; an ``init`` model that already points in the window frame is
-    refused, since turning its offsets would change what it forecasts.
+    refused, since turning its offsets would change what it forecasts. ``pointer_lr_scale`` multiplies the
+    learning rate of the pointer's weights: a pointer added at fine-tuning starts shut (gate 0) and has only the
+    fine-tuning's few hundred steps to open.
     """
     out = Path(out)
     rank, world, device = _distributed()
@@ -287,8 +304,14 @@ def train(
         preset.step_weights, preset.window_anchor, preset.pad_start,
     )  # fmt: skip
     valid_batches = _fixed_windows(valid_eps, preset, preset.eval_windows, seed=12345)
+    if pointer_lr_scale <= 0:
+        raise ConfigError(f"pointer_lr_scale must be positive, got {pointer_lr_scale}")
+    groups = _param_groups(model, pointer_lr_scale)
     opt = torch.optim.AdamW(
-        model.parameters(), lr=preset.schedule.lr(0), weight_decay=preset.weight_decay, betas=(0.9, 0.95)
+        groups,
+        lr=preset.schedule.lr(0),
+        weight_decay=preset.weight_decay,
+        betas=(0.9, 0.95),
     )
     bf16 = preset.bf16 and bf16_supported(device)
     rng = np.random.default_rng([seed, rank])
@@ -312,6 +335,8 @@ def train(
         model.load_state_dict(resumed.model.state_dict())
         model.normalizer = resumed.model.normalizer.to(device)
         st = ckpt.load_train_state(last_dir, opt)
+        for g, asked in zip(opt.param_groups, groups, strict=True):  # this command's scale, not the stored one
+            g["lr_scale"] = asked["lr_scale"]
         step, elapsed_before = int(st["step"]), float(st["elapsed_s"])
         best, best_step, bad_evals = float(st["best"]), int(st["best_step"]), int(st["bad_evals"])
         best_valid, history = st.get("best_valid", {}), st.get("history", [])
@@ -382,7 +407,7 @@ def train(
             used = _max_over_ranks((elapsed_before + clock() - t0) / time_budget_s, world, device)
         lr = preset.schedule.lr(i, used)
         for g in opt.param_groups:
-            g["lr"] = lr
+            g["lr"] = lr * g.get("lr_scale", 1.0)
         t = batch_to_torch(sampler.sample(preset.batch_size, rng), device)
         loss, terms, _ = _loss(ddp_model, t, preset, bf16)
         opt.zero_grad(set_to_none=True)
