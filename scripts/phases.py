@@ -8,7 +8,7 @@ tool tip and itch, nut handle and peg), per episode, from the state vectors alon
 
 - ``close``: the first close command's step, and where the hand was then *in entity 0's frame* (the grasp
   offset that an object-frame pointer must learn), with its distance to the nearest demonstration's grasp
-  offset (``off_mm``);
+  offset (``off_mm``), and where the commanded target was (a hand that lags its target: the target is right);
 - ``moved``: how far entity 0 travelled in the world after that close (a grasped object is carried; one closed
   on beside stays put);
 - ``gap``: the closest entity 0 came to entity 1 (mm), and at which step.
@@ -46,6 +46,7 @@ class Phases:
     success: bool
     close_step: int | None
     grasp_offset: list[float] | None  # the hand in entity 0's frame at the first close (m)
+    target_offset: list[float] | None  # the commanded target pose there, in the same frame (m)
     moved_mm: float  # entity 0's largest displacement after the first close
     gap_mm: float  # closest entity 0 came to entity 1
     gap_step: int
@@ -57,14 +58,16 @@ def phases(states: np.ndarray, actions: np.ndarray, success: bool) -> Phases:
     gaps = np.linalg.norm(obj[:, :3] - goal[:, :3], axis=1)
     closed = np.flatnonzero(actions[:, spec.ACTION_GRIPPER][:, 0] > 0.5)
     t = int(closed[0]) if len(closed) else None
-    offset = moved = None
+    offset = target = moved = None
     if t is not None:
         offset = geo.relative_pose(obj[t], states[t, spec.STATE_EE_POSE])[:3]
+        target = geo.relative_pose(obj[t], actions[t, spec.ACTION_POSE])[:3]
         moved = float(np.max(np.linalg.norm(obj[t:, :3] - obj[t, :3], axis=1)))
     return Phases(
         success=success,
         close_step=t,
         grasp_offset=None if offset is None else [float(x) for x in offset],
+        target_offset=None if target is None else [float(x) for x in target],
         moved_mm=1000 * (moved or 0.0),
         gap_mm=float(1000 * gaps.min()),
         gap_step=int(gaps.argmin()),
@@ -75,6 +78,10 @@ def nearest_mm(offset: list[float] | None, refs: list[np.ndarray]) -> float | No
     if offset is None or not refs:
         return None
     return float(1000 * min(np.linalg.norm(np.asarray(offset) - r) for r in refs))
+
+
+def _mm(v: list[float] | None) -> str:
+    return "-" if v is None else " ".join(f"{1000 * x:+.0f}" for x in v)
 
 
 def summary(rows: list[Phases]) -> dict[str, float]:
@@ -126,10 +133,10 @@ def main() -> None:
         p = phases(np.array(states), np.array(actions), result.success)
         p.off_mm = nearest_mm(p.grasp_offset, refs)
         model.append(p)
-        offset = "-" if p.grasp_offset is None else " ".join(f"{1000 * x:+.0f}" for x in p.grasp_offset)
         print(
-            f"seed {seed}: success {p.success}, close step {p.close_step}, grasp offset [{offset}] mm "
-            f"({p.off_mm if p.off_mm is None else round(p.off_mm)} mm from the nearest demo), object moved "
+            f"seed {seed}: success {p.success}, close step {p.close_step}, grasp offset [{_mm(p.grasp_offset)}] mm "
+            f"({p.off_mm if p.off_mm is None else round(p.off_mm)} mm from the nearest demo; target "
+            f"[{_mm(p.target_offset)}] mm), object moved "
             f"{p.moved_mm:.0f} mm, closest to the goal {p.gap_mm:.0f} mm at step {p.gap_step}",
             flush=True,
         )
