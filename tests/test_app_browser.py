@@ -11,6 +11,7 @@ import socket
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -43,6 +44,13 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def _click(page: Any, name: str | re.Pattern[str]) -> None:
+    """Click a panel button as a person would. The buttons send a websocket message, never a navigation, so the
+    click does not wait for one: after Save the page loads the next scene, and on a loaded machine Playwright's
+    wait for the navigation it thinks the click scheduled ran past its timeout after the click was done (CI)."""
+    page.get_by_role("button", name=name).click(no_wait_after=True)
 
 
 def _wait(cond: Callable[[], bool], what: str, timeout: float = 60.0) -> None:
@@ -143,6 +151,9 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
                 args=["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"],
             )
             page = browser.new_page(viewport={"width": 1280, "height": 800})
+            # Headless Chromium renders the scene in software: on a loaded 2-core machine a click's input events
+            # wait behind frames for longer than Playwright's default 30 s (CI, twice, on different buttons).
+            page.set_default_timeout(120_000)
             page.goto(app.url)
             page.wait_for_selector("canvas", timeout=60_000)
             _wait(lambda: session.controller is not None, "the page to connect")
@@ -191,7 +202,7 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
             session.resume()
 
             # ---- take over, move the gizmo, hand back, save -------------------------------------------------
-            page.get_by_role("button", name="Take over (T)").click()
+            _click(page, "Take over (T)")
             _wait(lambda: session.mode is Mode.HUMAN and app._gizmo is not None, "human mode with a gizmo")
             n_robot = len(session.rec)
             # Drag the gizmo's x arrow by 4 cm with the mouse, as a person would.
@@ -213,21 +224,18 @@ def test_take_over_move_hand_back_save_in_chromium(task, forecaster, tmp_path: P
             goal = _settled(lambda: session._human_goal.copy(), "the gizmo goal")
             _wait(lambda: np.allclose(session.view().target[:3], goal[:3], atol=1e-6), "the arm target to reach it")
             if session.view().gripper_cmd == 1.0:  # the model had already commanded a close: open it first
-                page.get_by_role("button", name=re.compile(r"Gripper: open")).click()
+                _click(page, re.compile(r"Gripper: open"))
                 _wait(lambda: session.view().gripper_cmd == 0.0, "the gripper to open")
-            page.get_by_role("button", name=re.compile(r"Gripper: close")).click()
+            _click(page, re.compile(r"Gripper: close"))
             _wait(lambda: session.view().gripper_cmd == 1.0, "the gripper toggle")
             _wait(lambda: len(session.rec) >= n_robot + 25, "human steps")
             time.sleep(0.5)
             shots["human"] = page.screenshot()
-            page.get_by_role("button", name="Hand back (H)").click()
+            _click(page, "Hand back (H)")
             _wait(lambda: session.mode is Mode.ROBOT, "hand back")
             n_handback = len(session.rec)
             _wait(lambda: len(session.rec) >= n_handback + 10, "robot steps after hand-back")
-            # Saving loads the next scene, which can keep a loaded machine's page busy for longer than click()'s
-            # wait for a navigation it thinks the click scheduled (CI: "waiting for scheduled navigations to
-            # finish", 30 s timeout, after "click action done"); the save itself is what the test waits for.
-            page.get_by_role("button", name="Save (S)").click(no_wait_after=True)
+            _click(page, "Save (S)")
             _wait(lambda: session.saved == 1, "the save")
             browser.close()
     finally:
