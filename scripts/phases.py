@@ -89,11 +89,12 @@ def summary(rows: list[Phases]) -> dict[str, float]:
         return float(np.median(xs)) if xs else float("nan")
 
     closes = [r for r in rows if r.close_step is not None]
+    steps = [float(r.close_step) for r in rows if r.close_step is not None]
     return {
         "n": len(rows),
         "success": float(np.mean([r.success for r in rows])),
         "closed": len(closes),
-        "close_step_p50": med([float(r.close_step) for r in closes if r.close_step is not None]),
+        "close_step_p50": med(steps),
         "off_mm_p50": med([r.off_mm for r in closes if r.off_mm is not None]),
         "moved_mm_p50": med([r.moved_mm for r in closes]),
         "gap_mm_p50": med([r.gap_mm for r in rows]),
@@ -114,8 +115,9 @@ def main() -> None:
     with EpisodeStore.open(args.data) as store:
         demos = [phases(ep.state_vec, ep.action_vec, True) for ep in store.episodes("train")]
     refs = [np.asarray(d.grasp_offset) for d in demos if d.grasp_offset is not None]
-    for i, d in enumerate(demos):
-        d.off_mm = nearest_mm(d.grasp_offset, [r for j, r in enumerate(refs) if j != i])
+    for d in demos:  # each demo against the others
+        others = [np.asarray(o.grasp_offset) for o in demos if o is not d and o.grasp_offset is not None]
+        d.off_mm = nearest_mm(d.grasp_offset, others)
     controller = ForecastController(
         Forecaster.load(args.checkpoint), t_execute=args.t_execute, through_event=args.through_event
     )

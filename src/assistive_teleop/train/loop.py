@@ -264,6 +264,8 @@ def train(
         raise ConfigError(f"steps must be positive, got {max_steps}")
     if time_budget_s is not None and time_budget_s <= 0:
         raise ConfigError(f"time budget must be positive, got {time_budget_s} s")
+    if pointer_lr_scale <= 0:
+        raise ConfigError(f"pointer_lr_scale must be positive, got {pointer_lr_scale}")
     if budget_clock not in ("wall", "cpu"):
         raise ConfigError(f"budget_clock must be 'wall' or 'cpu', got {budget_clock!r}")
     # "cpu": this process's CPU seconds, so that runs sharing a loaded machine get equal compute.
@@ -304,8 +306,6 @@ def train(
         preset.step_weights, preset.window_anchor, preset.pad_start,
     )  # fmt: skip
     valid_batches = _fixed_windows(valid_eps, preset, preset.eval_windows, seed=12345)
-    if pointer_lr_scale <= 0:
-        raise ConfigError(f"pointer_lr_scale must be positive, got {pointer_lr_scale}")
     groups = _param_groups(model, pointer_lr_scale)
     opt = torch.optim.AdamW(
         groups,
@@ -407,7 +407,7 @@ def train(
             used = _max_over_ranks((elapsed_before + clock() - t0) / time_budget_s, world, device)
         lr = preset.schedule.lr(i, used)
         for g in opt.param_groups:
-            g["lr"] = lr * g.get("lr_scale", 1.0)
+            g["lr"] = lr * g["lr_scale"]
         t = batch_to_torch(sampler.sample(preset.batch_size, rng), device)
         loss, terms, _ = _loss(ddp_model, t, preset, bf16)
         opt.zero_grad(set_to_none=True)
