@@ -145,3 +145,43 @@ def test_phases_reads_the_grasp_in_the_object_frame_the_carry_and_the_gap_from_e
     never = phases(states, np.zeros_like(actions), success=False)
     np.testing.assert_allclose(p.target_offset, [-0.04, 0.0, 0.02], atol=1e-9)  # world +y: the object's +x
     assert never.close_step is None and never.grasp_offset is None and never.moved_mm == 0.0
+
+
+def test_pointer_weights_splits_the_forecast_at_the_demos_close_and_reads_the_models_own_pointer() -> None:
+    import torch
+
+    from assistive_teleop.forecast import Forecaster
+    from assistive_teleop.model import ForecastTransformer, ModelConfig
+
+    script = _script("pointer_weights")
+    w = np.array([[1.0, 0.0], [0.8, 0.2], [0.2, 0.8], [0.0, 1.0]])
+    before, after = script.split_by_close(w, 2)
+    np.testing.assert_allclose(before, [0.9, 0.1])
+    np.testing.assert_allclose(after, [0.1, 0.9])
+    assert script.split_by_close(w, -3)[0] is None and script.split_by_close(w, 9)[1] is None  # a close outside
+    # A tiny pointer model with random pointer weights, so that its gate and weights differ from step to step:
+    # the script must read the forecast's own steps (the T_f after the past), as the network computed them.
+    from assistive_teleop.model.network import pointer_parts
+
+    torch.manual_seed(0)
+    model = ForecastTransformer(ModelConfig(n_layer=1, n_head=1, n_embd=16, block_size=32, object_pointer=True))
+    torch.nn.init.normal_(model.pointer.weight, std=2.0)
+    forecaster = Forecaster(model.eval(), past_steps=20, future_steps=12, fast=False)
+    rng = np.random.default_rng(0)
+    past = 5
+    states, actions = rng.normal(size=(past, spec.STATE_DIM)), rng.normal(size=(past, spec.ACTION_DIM))
+    states[:, spec.STATE_EE_POSE.start + 3 : spec.STATE_EE_POSE.stop] = [0.0, 0.0, 0.0, 1.0]
+    states[:, spec.object_slice(2)] = 0.0  # entity 2 absent: no weight
+    gate, weights = script.action_pointer(forecaster, states, actions)
+    history = forecaster.new_history()
+    history.extend(states, actions)
+    t, _, _ = forecaster._inputs(history)
+    outs: list[torch.Tensor] = []
+    hook = model.pointer.register_forward_hook(lambda _m, _i, o: outs.append(o.detach()))
+    with torch.no_grad():
+        model(t["state"], t["action"], t["tokens"], t["observed"])  # every step of the window
+    hook.remove()
+    g, w, _ = pointer_parts(outs[0], torch.as_tensor(states[-1:], dtype=torch.float32), False)
+    np.testing.assert_allclose(gate, g[0, past : past + 12, 1, 0].numpy(), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(weights, w[0, past : past + 12, 1].numpy(), rtol=1e-5, atol=1e-6)
+    assert np.ptp(gate) > 0.01 and np.all(weights[:, 2] == 0.0)  # it varies over the steps; absent: no weight

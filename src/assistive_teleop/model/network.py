@@ -215,20 +215,21 @@ class ForecastTransformer(nn.Module):
             state_out = state_out + shift[:, None]  # (B, T', 36)
         action_out = self.normalizer.unnormalize_action(self.action_head(y))  # (B, T', 8) fp32
         if seen is not None and self.pointer is not None:
-            out = self.pointer(y).float()
+            out = self.pointer(y).float()  # (B, T', 2 * W)
             state_out, action_out = _point(out, seen, state_out, action_out, self.cfg.pointer_in_object_frame)
         return state_out, action_out
 
 
-def _point(
-    out: torch.Tensor, seen: torch.Tensor, state_out: torch.Tensor, action_out: torch.Tensor, in_object_frame: bool
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """EE positions = free + tanh(gate) * sum_j w_j * (object j's last observed position + offset_j - free).
+def pointer_parts(
+    out: torch.Tensor, seen: torch.Tensor, in_object_frame: bool
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The pointer's gate (B, T', 2, 1), slot weights (B, T', 2, J) and target positions (B, T', 2, J, 3) in the
+    window frame (each object's last observed position + its offset), per output (EE state, action target).
 
     ``out`` (B, T', 2 * (1 + 4J)) pointer outputs (per output: gate, J logits, J offsets); ``seen`` (B, 36)
     the last observed state, whose object slots are poses in the EE frame at T_p - 1, i.e. in the window
-    frame. ``w`` is a softmax over the present slots (zero quaternion: absent). All zero: the free path.
-    ``in_object_frame``: offset_j is in object j's frame, rotated into the window frame by its orientation.
+    frame. ``w`` is a softmax over the present slots (zero quaternion: absent); with no object present the gate
+    is 0. ``in_object_frame``: offset_j is in object j's frame, rotated into the window frame by its orientation.
     """
     B, T, J = out.shape[0], out.shape[1], spec.NUM_SLOTS
     out = out.view(B, T, 2, _POINTER_WIDTH)
@@ -242,9 +243,17 @@ def _point(
     if in_object_frame:  # rotate each object's offset by that object's orientation
         rot = quat_matrix(F.normalize(quat, dim=-1, eps=1e-8))  # (B, J, 3, 3)
         offsets = torch.einsum("bjkl,btojl->btojk", rot, offsets)  # (B, T', 2, J, 3)
+    return gate, w, objects[:, None, None, :, :3] + offsets
+
+
+def _point(
+    out: torch.Tensor, seen: torch.Tensor, state_out: torch.Tensor, action_out: torch.Tensor, in_object_frame: bool
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """EE positions = free + tanh(gate) * sum_j w_j * (object j's last observed position + offset_j - free)
+    (``pointer_parts``). All zero outputs: the free path."""
+    gate, w, targets = pointer_parts(out, seen, in_object_frame)
     free = torch.stack([state_out[..., :3], action_out[..., :3]], dim=2)  # (B, T', 2, 3)
-    at_object = objects[:, None, None, :, :3] + offsets - free[..., None, :]  # (B, T', 2, J, 3)
-    pos = free + gate * (w[..., None] * at_object).sum(-2)  # (B, T', 2, 3)
+    pos = free + gate * (w[..., None] * (targets - free[..., None, :])).sum(-2)  # (B, T', 2, 3)
     state_out = torch.cat([pos[:, :, 0], state_out[..., 3:]], dim=-1)
     action_out = torch.cat([pos[:, :, 1], action_out[..., 3:]], dim=-1)
     return state_out, action_out
