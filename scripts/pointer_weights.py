@@ -66,6 +66,7 @@ def main() -> None:
     with EpisodeStore.open(args.data) as store:
         episodes = list(store.episodes("train"))[: args.demos]
     rows: dict[str, list[np.ndarray]] = {"before": [], "after": []}
+    gates: dict[str, list[float]] = {"before": [], "after": []}
     for past in args.pasts:
         for i, ep in enumerate(episodes):
             closes = np.flatnonzero(ep.action_vec[:, spec.ACTION_GRIPPER][:, 0] > 0.5)
@@ -80,12 +81,13 @@ def main() -> None:
                 if g is None or weights is None:
                     continue
                 rows[name].append(weights[present])
+                gates[name].append(g)
                 parts.append(f"{name} the close: gate {g:.2f}, weights {np.round(weights[present], 2).tolist()}")
             print(f"demo {i}, past {past:3d} (demo closes at +{k}): " + "; ".join(parts))
     for name, ws in rows.items():
         if ws:
-            mean = np.round(np.mean(ws, 0), 2).tolist()
-            print(f"mean weight per present entity, forecast steps {name} the demo's close: {mean}")
+            mean, gate_mean = np.round(np.mean(ws, 0), 2).tolist(), np.mean(gates[name])
+            print(f"forecast steps {name} the demo's close: mean gate {gate_mean:.2f}, mean weight per entity {mean}")
 
 
 if __name__ == "__main__":
