@@ -81,7 +81,7 @@ def main() -> None:
                 if g is None or weights is None:
                     continue
                 rows[name].append(weights[present])
-                gates[name].append(g)
+                gates[name].append(float(g))
                 parts.append(f"{name} the close: gate {g:.2f}, weights {np.round(weights[present], 2).tolist()}")
             print(f"demo {i}, past {past:3d} (demo closes at +{k}): " + "; ".join(parts))
     for name, ws in rows.items():
