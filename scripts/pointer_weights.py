@@ -45,8 +45,9 @@ def action_pointer(forecaster: Forecaster, states: np.ndarray, actions: np.ndarr
     finally:
         hook.remove()
     n, T = f.past_steps, forecaster.future_steps
-    y = captured[-1][:1]  # (1, T', C): the forecast's row
-    y = y[:, y.shape[1] - (forecaster.past_steps + T - n) :][:, :T]  # (1, T_f, C): the future steps
+    window = forecaster.past_steps + T if model.cfg.causal else n + T  # the forecaster's window length (its rule)
+    y = captured[-1][:1]  # (1, T', C): the forecast's row, the window's last T' steps
+    y = y[:, y.shape[1] - (window - n) :][:, :T]  # (1, T_f, C): steps n .. n + T_f - 1, the forecast
     with torch.no_grad():
         out = model.pointer(y).float()  # (1, T_f, 2 * W)
         seen = torch.as_tensor(history.last(1)[0], dtype=torch.float32)  # objects are EE-relative: window frame
