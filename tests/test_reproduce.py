@@ -213,3 +213,47 @@ def test_the_average_row_says_when_a_mode_covers_fewer_tasks(tmp_path: Path) -> 
     assert average.startswith("| Average (2 of 7 tasks) |")
     assert "| 0.50 (0.67) |" in average  # both tasks
     assert "| 1.00 [1 tasks] (0.52) |" in average  # stack only: not an average over the table's tasks
+
+
+def _sleep(seconds: float) -> dict[str, float]:
+    import time
+
+    time.sleep(seconds)
+    return {"slept": seconds}
+
+
+def test_every_run_on_a_graph_adds_its_span_and_a_killed_one_counts_to_its_last_refresh(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from assistive_teleop import jobgraph
+
+    root = tmp_path / "stages"
+    run_graph([Job("a", _sleep, dict(seconds=1.2))], root, workers=1)
+    marker = json.loads((root / "a.json").read_text())
+    assert marker["started"] <= marker["finished"] and marker["wall_s"] >= 1.2
+    first = jobgraph.elapsed(root)
+    assert len(first["runs"]) == 1 and first["runs"][0]["finished"] and first["runs"][0]["jobs_done"] == 1
+    assert 1.0 <= first["wall_s"] <= 60.0  # whole seconds
+    # A run killed half-way leaves its span with the end it last wrote; the next run adds its own.
+    runs = json.loads((root / "runs.json").read_text())["runs"]
+    runs.append({"started": "2026-01-01T10:00:00Z", "last_seen": "2026-01-01T11:30:00Z", "jobs_done": 1,
+                 "finished": False})  # fmt: skip
+    (root / "runs.json").write_text(json.dumps({"runs": runs}))
+    monkeypatch.setattr(jobgraph, "SPAN_REFRESH_S", 0.2)  # refreshed while a job runs, not only when one ends
+    writes = []
+    real_update = jobgraph._Span.update
+
+    def spy(self: jobgraph._Span, jobs_done: int, finished: bool = False, force: bool = False) -> None:
+        before = self.last
+        real_update(self, jobs_done, finished, force)
+        if self.last != before:
+            writes.append((jobs_done, force or finished))
+
+    monkeypatch.setattr(jobgraph._Span, "update", spy)
+    run_graph([Job("a", _sleep, dict(seconds=1.2)), Job("b", _sleep, dict(seconds=1.5))], root, workers=1)
+    total = jobgraph.elapsed(root)
+    assert [r["finished"] for r in total["runs"]] == [True, False, True]
+    assert total["runs"][-1]["jobs_done"] == 2
+    assert total["wall_s"] >= first["wall_s"] + 5400 + 1  # the killed run's 90 minutes are counted
+    # Written at the start, when each job ends and at the end (4), and on the clock while "b" ran.
+    assert sum(not forced for _, forced in writes) >= 2 and len(writes) >= 6

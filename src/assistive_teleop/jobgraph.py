@@ -9,10 +9,14 @@ A job that completed writes ``DIR/<name>.json`` with what it returned; a later r
 way is simply run again: the jobs are themselves resumable (collection skips stored seeds, training resumes from
 its last checkpoint). Each job's output goes to ``DIR/logs/<name>.log``. A failed job fails the jobs that need
 it; independent ones still run, and the run raises at the end naming every failure.
+
+How long the whole graph took, over every run that worked on it, is in ``DIR/runs.json`` (``elapsed``): each run
+appends its span and refreshes its end once a minute, so a run that was killed counts up to its last minute.
 """
 
 from __future__ import annotations
 
+import calendar
 import json
 import multiprocessing as mp
 import os
@@ -27,7 +31,9 @@ from typing import Any
 
 from assistive_teleop.errors import AssistiveTeleopError, ConfigError
 
-__all__ = ["Job", "JobFailed", "run_graph"]
+__all__ = ["Job", "JobFailed", "elapsed", "run_graph"]
+
+SPAN_REFRESH_S = 60.0  # how often a run re-writes its span's end in runs.json (a kill loses at most this)
 
 
 class JobFailed(AssistiveTeleopError):
@@ -84,6 +90,40 @@ def done_jobs(root: Path, jobs: Sequence[Job]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+
+
+def _iso_seconds(stamp: str) -> float:
+    return calendar.timegm(time.strptime(stamp, "%Y-%m-%dT%H:%M:%SZ"))
+
+
+def elapsed(root: Path) -> dict[str, Any]:
+    """Every run's span on the graph in ``root`` and their total wall time (``{"runs": [], "wall_s": 0}`` if none)."""
+    path = root / "runs.json"
+    runs: list[dict[str, Any]] = json.loads(path.read_text())["runs"] if path.is_file() else []
+    wall = sum(_iso_seconds(r["last_seen"]) - _iso_seconds(r["started"]) for r in runs)
+    return {"runs": runs, "wall_s": float(wall)}
+
+
+class _Span:
+    """This run's entry in ``root/runs.json``: started, last seen alive, jobs done by then, finished or not."""
+
+    def __init__(self, root: Path) -> None:
+        self.path, self.last = root / "runs.json", 0.0
+        self.runs = elapsed(root)["runs"]
+        self.runs.append({"started": _now(), "last_seen": _now(), "jobs_done": 0, "finished": False})
+
+    def update(self, jobs_done: int, finished: bool = False, force: bool = False) -> None:
+        if not (force or finished or time.monotonic() - self.last >= SPAN_REFRESH_S):
+            return
+        self.last = time.monotonic()
+        self.runs[-1].update(last_seen=_now(), jobs_done=jobs_done, finished=finished)
+        tmp = self.path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps({"runs": self.runs}, indent=2) + "\n")
+        tmp.replace(self.path)
+
+
 def run_graph(
     jobs: Sequence[Job],
     root: Path,
@@ -123,7 +163,9 @@ def run_graph(
         print(f"[jobs] {name}: done before, skipping", flush=True)
     failed: dict[str, str] = {}
     pending = [j for j in jobs if j.name not in results]
-    running: dict[Future[dict[str, Any]], tuple[Job, float]] = {}
+    span = _Span(root)
+    span.update(len(results), force=True)
+    running: dict[Future[dict[str, Any]], tuple[Job, float, str]] = {}
     ctx = mp.get_context("spawn")  # a clean interpreter per worker: no inherited simulator, threads or locks
     with ProcessPoolExecutor(max(1, workers), mp_context=ctx, initializer=_init_worker) as pool:
         while pending or running:
@@ -139,16 +181,17 @@ def run_graph(
             for job in list(pending):  # start what can, in priority order
                 if len(running) < workers and all(d in results for d in job.after):
                     log = str(root / "logs" / f"{job.name}.log")
-                    running[pool.submit(_run_logged, job.fn, job.kwargs, log)] = (job, time.time())
+                    running[pool.submit(_run_logged, job.fn, job.kwargs, log)] = (job, time.time(), _now())
                     pending.remove(job)
                     print(f"[jobs] {job.name}: started (log {log})", flush=True)
             if not running:
                 if pending:
                     raise ConfigError(f"jobs {[j.name for j in pending]} wait on each other (a cycle)")
                 break
-            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            finished, _ = wait(running, timeout=SPAN_REFRESH_S, return_when=FIRST_COMPLETED)
+            span.update(len(results))
             for fut in finished:
-                job, t0 = running.pop(fut)
+                job, t0, started = running.pop(fut)
                 wall = round(time.time() - t0, 1)
                 try:
                     out = dict(fut.result())
@@ -156,7 +199,7 @@ def run_graph(
                     failed[job.name] = f"{type(e).__name__}: {e}"
                     print(f"[jobs] {job.name}: FAILED after {wall} s: {failed[job.name]}", flush=True)
                     continue
-                out["wall_s"] = wall
+                out.update(wall_s=wall, started=started, finished=_now())
                 marker = _marker(root, job.name)
                 marker.parent.mkdir(parents=True, exist_ok=True)
                 tmp = marker.with_suffix(".json.tmp")
@@ -165,8 +208,10 @@ def run_graph(
                 results[job.name] = out
                 n_done = sum(n in results for n in names)
                 print(f"[jobs] {job.name}: done in {wall} s ({n_done}/{len(jobs)})", flush=True)
+                span.update(n_done, force=True)
                 if on_done is not None:
                     on_done(job.name, out)
+    span.update(sum(n in results for n in names), finished=not failed)
     if failed:
         lines = "\n".join(f"  {n}: {why}" for n, why in failed.items())
         raise JobFailed(f"{len(failed)} job(s) failed (logs under {root / 'logs'}):\n{lines}")

@@ -19,6 +19,7 @@ The paper is a graph of jobs (``jobgraph``), each on one core, started as soon a
 
 Jobs are listed task by task, so the table fills in row by row. A job that completed is skipped on a re-run;
 one killed half-way resumes (collection skips stored seeds, training resumes from its last checkpoint).
+``reproduce.json`` says how long it took: each run's span and their sum (``elapsed``), resumed runs included.
 This module ties the wings together (like ``cli``): it only calls the library functions the subcommands call.
 """
 
@@ -33,7 +34,7 @@ from typing import Any, Literal
 
 from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
-from assistive_teleop.jobgraph import Job, done_jobs, run_graph
+from assistive_teleop.jobgraph import Job, done_jobs, elapsed, run_graph
 
 __all__ = ["PAPER_TASKS", "ReproduceCommand", "reproduce"]
 
@@ -277,9 +278,16 @@ def reproduce(cmd: ReproduceCommand) -> dict[str, Any]:
     again = set(cmd.rerun)
     out = run_graph(jobs, stages, workers=cmd.workers, on_done=refresh, rerun=lambda n: n.split("/")[0] in again)
     summary: dict[str, Any] = {"command": command, "preset": cmd.preset, "jobs": {**done, **out}}
+    summary["elapsed"] = elapsed(stages)  # every run's span on this graph, resumed ones included
     table = write_table(root, results / "table1", meta)
     if table is not None:
         summary["table1"] = {"tasks": table["tasks"], "average": table["average"]}
     results.mkdir(parents=True, exist_ok=True)
     (results / "reproduce.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    spans = summary["elapsed"]
+    print(
+        f"[reproduce] done: {spans['wall_s'] / 3600:.2f} h of wall time over {len(spans['runs'])} run(s) "
+        f"({results / 'reproduce.json'})",
+        flush=True,
+    )
     return summary
