@@ -90,6 +90,14 @@ def done_jobs(root: Path, jobs: Sequence[Job]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _write_json(path: Path, obj: Any) -> None:
+    """Write ``obj`` to ``path`` atomically (a kill leaves the old file or the new one, never half of one)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(obj, indent=2, default=str) + "\n")
+    tmp.replace(path)
+
+
 def _now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
@@ -109,19 +117,18 @@ def elapsed(root: Path) -> dict[str, Any]:
 class _Span:
     """This run's entry in ``root/runs.json``: started, last seen alive, jobs done by then, finished or not."""
 
-    def __init__(self, root: Path) -> None:
+    def __init__(self, root: Path, jobs_done: int) -> None:
         self.path, self.last = root / "runs.json", 0.0
         self.runs = elapsed(root)["runs"]
-        self.runs.append({"started": _now(), "last_seen": _now(), "jobs_done": 0, "finished": False})
+        self.runs.append({"started": _now(), "last_seen": _now(), "jobs_done": jobs_done, "finished": False})
+        self.update(jobs_done, force=True)
 
     def update(self, jobs_done: int, finished: bool = False, force: bool = False) -> None:
         if not (force or finished or time.monotonic() - self.last >= SPAN_REFRESH_S):
             return
         self.last = time.monotonic()
         self.runs[-1].update(last_seen=_now(), jobs_done=jobs_done, finished=finished)
-        tmp = self.path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps({"runs": self.runs}, indent=2) + "\n")
-        tmp.replace(self.path)
+        _write_json(self.path, {"runs": self.runs})
 
 
 def run_graph(
@@ -163,8 +170,11 @@ def run_graph(
         print(f"[jobs] {name}: done before, skipping", flush=True)
     failed: dict[str, str] = {}
     pending = [j for j in jobs if j.name not in results]
-    span = _Span(root)
-    span.update(len(results), force=True)
+
+    def n_done() -> int:
+        return sum(n in results for n in names)
+
+    span = _Span(root, n_done())
     running: dict[Future[dict[str, Any]], tuple[Job, float, str]] = {}
     ctx = mp.get_context("spawn")  # a clean interpreter per worker: no inherited simulator, threads or locks
     with ProcessPoolExecutor(max(1, workers), mp_context=ctx, initializer=_init_worker) as pool:
@@ -189,7 +199,7 @@ def run_graph(
                     raise ConfigError(f"jobs {[j.name for j in pending]} wait on each other (a cycle)")
                 break
             finished, _ = wait(running, timeout=SPAN_REFRESH_S, return_when=FIRST_COMPLETED)
-            span.update(len(results))
+            span.update(n_done())
             for fut in finished:
                 job, t0, started = running.pop(fut)
                 wall = round(time.time() - t0, 1)
@@ -200,18 +210,13 @@ def run_graph(
                     print(f"[jobs] {job.name}: FAILED after {wall} s: {failed[job.name]}", flush=True)
                     continue
                 out.update(wall_s=wall, started=started, finished=_now())
-                marker = _marker(root, job.name)
-                marker.parent.mkdir(parents=True, exist_ok=True)
-                tmp = marker.with_suffix(".json.tmp")
-                tmp.write_text(json.dumps(out, indent=2, default=str) + "\n")
-                tmp.replace(marker)
+                _write_json(_marker(root, job.name), out)
                 results[job.name] = out
-                n_done = sum(n in results for n in names)
-                print(f"[jobs] {job.name}: done in {wall} s ({n_done}/{len(jobs)})", flush=True)
-                span.update(n_done, force=True)
+                print(f"[jobs] {job.name}: done in {wall} s ({n_done()}/{len(jobs)})", flush=True)
+                span.update(n_done(), force=True)
                 if on_done is not None:
                     on_done(job.name, out)
-    span.update(sum(n in results for n in names), finished=not failed)
+    span.update(n_done(), finished=not failed)
     if failed:
         lines = "\n".join(f"  {n}: {why}" for n, why in failed.items())
         raise JobFailed(f"{len(failed)} job(s) failed (logs under {root / 'logs'}):\n{lines}")
