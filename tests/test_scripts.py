@@ -185,3 +185,20 @@ def test_pointer_weights_splits_the_forecast_at_the_demos_close_and_reads_the_mo
     np.testing.assert_allclose(gate, g[0, past : past + 12, 1, 0].numpy(), rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(weights, w[0, past : past + 12, 1].numpy(), rtol=1e-5, atol=1e-6)
     assert np.ptp(gate) > 0.01 and np.all(weights[:, 2] == 0.0)  # it varies over the steps; absent: no weight
+
+
+def test_job_times_reads_each_completed_jobs_stamps_and_skips_logs_spans_and_unstamped_markers(tmp_path: Path) -> None:
+    import json
+
+    job_times = _script("job_times").job_times
+    stamps = {"started": "2026-12-22T08:00:00Z", "finished": "2026-12-22T08:12:30Z"}
+    (tmp_path / "train" / "stack").mkdir(parents=True)
+    (tmp_path / "train" / "stack" / "scratch.json").write_text(json.dumps(stamps))
+    (tmp_path / "corpus.json").write_text(
+        json.dumps({"started": "2026-12-22T07:00:00Z", "finished": "2026-12-22T07:36:40Z"})
+    )
+    (tmp_path / "pretrain.json").write_text(json.dumps({"wall_s": 5.0}))  # a marker from before the stamps
+    (tmp_path / "runs.json").write_text(json.dumps({"runs": []}))
+    (tmp_path / "logs").mkdir()
+    (tmp_path / "logs" / "x.json").write_text(json.dumps(stamps))
+    assert job_times(tmp_path) == {"corpus": 2200.0, "train/stack/scratch": 750.0}
