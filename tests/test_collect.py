@@ -29,12 +29,16 @@ def test_two_workers_write_cut_episodes_in_seed_order_outside_the_masks(tmp_path
         assert [store.read(n).seed for n in store.names()] == [40, 41]  # seed order whatever finished first
         assert store.names("train") == [] and store.names("valid") == []  # failures stay out of training
         assert store.env_args["env_name"] == "NutAssemblyRound"
-    # Resume: the stored seeds are skipped, the new one is run; dropped failures are not stored.
-    more = collect(CollectConfig(task="nut_round", episodes=3, seed=40, out=out, max_steps=25, drop_failed=True,
-                                 progress=False))  # fmt: skip
-    assert more["resumed"] == 2 and more["episodes"] == 3 and more["dropped"] == 1
+    # Resume: the stored seeds are skipped, the new one is run.
+    more = collect(replace(cfg, episodes=3, workers=1, summary_json=None))
+    assert more["resumed"] == 2 and more["episodes"] == 3 and more["seeds"] == [40, 42]
+    # With --drop-failed, EPISODES counts stored episodes: seeds go on (to at most 2 x EPISODES) until that many
+    # succeeded. Here every episode is cut before it can succeed, so it runs out of seeds and says so; the
+    # episodes stored before stay.
+    with pytest.raises(ConfigError, match=r"succeeded on only 0 of 6 seeds from 40; .* keeps them"):
+        collect(replace(cfg, episodes=3, workers=1, summary_json=None, drop_failed=True))
     with EpisodeStore.open(out) as store:
-        assert len(store) == 2
+        assert [store.read(n).seed for n in store.names()] == [40, 41, 42]
 
 
 def test_refuses_a_store_of_another_task_and_bad_config(tmp_path: Path) -> None:
@@ -72,3 +76,16 @@ def test_full_episodes_with_two_workers_count_successes(tmp_path: Path) -> None:
     with EpisodeStore.open(out) as store:
         assert len(store.names("train")) + len(store.names("valid")) == 2
         assert all(store.read(n).success for n in store.names())
+
+
+@pytest.mark.slow
+def test_drop_failed_goes_on_past_a_failed_seed_until_episodes_are_stored(tmp_path: Path) -> None:
+    # itch_scratch's expert fails seed 24 (results/cpu/collect/itch_scratch_demos.json) and solves 25 and 26.
+    summary = collect(
+        CollectConfig(
+            task="itch_scratch", episodes=2, seed=24, out=tmp_path / "i.hdf5", drop_failed=True, progress=False
+        )
+    )
+    assert summary["dropped"] == 1 and summary["failed_seeds"] == [24] and summary["seeds"] == [24, 26]
+    with EpisodeStore.open(tmp_path / "i.hdf5") as store:
+        assert [store.read(n).seed for n in store.names()] == [25, 26]

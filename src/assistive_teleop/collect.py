@@ -31,7 +31,8 @@ class CollectConfig:
     task: str
     """Task name (see ``assistive-teleop tasks``)."""
     episodes: int
-    """Number of episodes, on seeds SEED .. SEED+EPISODES-1."""
+    """Number of episodes, on seeds SEED .. SEED+EPISODES-1; with ``drop_failed``, the number stored: seeds go
+    on past SEED+EPISODES-1 until that many have succeeded (at most 2 x EPISODES seeds in all)."""
     seed: int
     """First scene seed."""
     out: Path
@@ -185,9 +186,22 @@ class _Row:
     wall_seconds: float | None
 
 
+def _wanted(cfg: CollectConfig, seed: int) -> bool:
+    """Whether ``seed`` is one of ``cfg``'s (with ``drop_failed`` the range has no fixed end)."""
+    return cfg.seed <= seed < (cfg.seed + _max_seeds(cfg) if cfg.drop_failed else cfg.seed + cfg.episodes)
+
+
+def _max_seeds(cfg: CollectConfig) -> int:
+    return 2 * cfg.episodes if cfg.drop_failed else cfg.episodes
+
+
+def _kept(cfg: CollectConfig, rows: dict[int, _Row]) -> int:
+    """How many of ``cfg``'s episodes count: all tried, or with ``drop_failed`` the successes (the stored ones)."""
+    return sum(r.success for r in rows.values()) if cfg.drop_failed else len(rows)
+
+
 def _stored_rows(store: Any, cfg: CollectConfig) -> dict[int, _Row]:
     """The seeds of ``cfg``'s range already in the store (for resuming); refuses a store of another task."""
-    wanted = range(cfg.seed, cfg.seed + cfg.episodes)
     rows: dict[int, _Row] = {}
     for name in store.names():
         ep = store.read(name)
@@ -196,12 +210,12 @@ def _stored_rows(store: Any, cfg: CollectConfig) -> dict[int, _Row]:
                 f"{cfg.out} already holds {ep.task}/{ep.robot} episodes ({name}); collect {cfg.task}/{cfg.robot} "
                 "into another --out"
             )
-        if ep.seed in wanted:
+        if _wanted(cfg, ep.seed):
             rows[ep.seed] = _Row(ep.seed, ep.success, len(ep), ep.attrs.get("wall_seconds"))
     return rows
 
 
-def _summary(cfg: CollectConfig, rows: list[_Row], dropped: int, resumed: int) -> dict[str, Any]:
+def _summary(cfg: CollectConfig, rows: list[_Row], dropped: int, resumed: int, last_seed: int) -> dict[str, Any]:
     n = len(rows)
     successes = sum(r.success for r in rows)
     walls = [r.wall_seconds for r in rows if r.wall_seconds is not None]
@@ -216,7 +230,7 @@ def _summary(cfg: CollectConfig, rows: list[_Row], dropped: int, resumed: int) -
         "mean_steps": sum(r.steps for r in rows) / n,
         "mean_seconds": sum(r.steps for r in rows) / n / CONTROL_FREQ,  # demonstration time at 20 Hz
         "mean_wall_seconds": sum(walls) / len(walls) if walls else None,  # compute time per episode
-        "seeds": [cfg.seed, cfg.seed + cfg.episodes - 1],
+        "seeds": [cfg.seed, last_seed],
         "failed_seeds": [r.seed for r in rows if not r.success],
         "dropped": dropped,
         "resumed": resumed,
@@ -242,23 +256,36 @@ def collect(cfg: CollectConfig) -> dict[str, Any]:
     env_args = None if cfg.out.exists() else _env_args(cfg)
     with EpisodeStore.open(cfg.out, mode="a", env_args=env_args) as store:
         done = _stored_rows(store, cfg)
-        todo = [s for s in range(cfg.seed, cfg.seed + cfg.episodes) if s not in done]
         rows = dict(done)
-        dropped = 0
+        dropped, next_seed = 0, cfg.seed
         bar = tqdm(
             total=cfg.episodes, initial=len(done), desc=f"collect {cfg.task}/{cfg.robot}", disable=not cfg.progress
         )
         with bar:
-            for ep in _episodes(cfg, todo):
-                if ep.success or not cfg.drop_failed:
-                    store.append(ep)
-                else:
-                    dropped += 1
-                rows[ep.seed] = _Row(ep.seed, ep.success, len(ep), ep.attrs.get("wall_seconds"))
-                ok = sum(r.success for r in rows.values())
-                bar.set_postfix(success=f"{ok}/{len(rows)}")
-                bar.update(1)
-    summary = _summary(cfg, [rows[s] for s in sorted(rows)], dropped, resumed=len(done))
+            # Without drop_failed one round does it; with it, each round tries as many new seeds as episodes are
+            # still missing (failed seeds of an earlier run are not stored, so they are tried again, in vain).
+            while (missing := cfg.episodes - _kept(cfg, rows)) > 0:
+                todo: list[int] = []
+                while len(todo) < missing and next_seed < cfg.seed + _max_seeds(cfg):
+                    if next_seed not in done:
+                        todo.append(next_seed)
+                    next_seed += 1
+                if not todo:
+                    raise ConfigError(
+                        f"the {cfg.task} expert succeeded on only {_kept(cfg, rows)} of {_max_seeds(cfg)} seeds from "
+                        f"{cfg.seed}; {cfg.out} keeps them. Ask for fewer --episodes, or keep failed episodes "
+                        "(without --drop-failed they are stored outside the train/valid masks)"
+                    )
+                for ep in _episodes(cfg, todo):
+                    if ep.success or not cfg.drop_failed:
+                        store.append(ep)
+                        bar.update(1)
+                    else:
+                        dropped += 1
+                    rows[ep.seed] = _Row(ep.seed, ep.success, len(ep), ep.attrs.get("wall_seconds"))
+                    ok = sum(r.success for r in rows.values())
+                    bar.set_postfix(success=f"{ok}/{len(rows)}")
+    summary = _summary(cfg, [rows[s] for s in sorted(rows)], dropped, resumed=len(done), last_seed=max(rows))
     if cfg.summary_json is not None:
         cfg.summary_json.parent.mkdir(parents=True, exist_ok=True)
         cfg.summary_json.write_text(json.dumps(summary, indent=2) + "\n")
