@@ -14,8 +14,10 @@ import json
 import time
 from pathlib import Path
 
+from assistive_teleop.jobgraph import elapsed
 
-def _seconds(stamp: str) -> float:
+
+def _seconds(stamp: str) -> float:  # jobgraph's stamp format
     return calendar.timegm(time.strptime(stamp, "%Y-%m-%dT%H:%M:%SZ"))
 
 
@@ -36,12 +38,12 @@ def main() -> None:
     parser.add_argument("stages", type=Path, help="a reproduce run's stages/ folder")
     parser.add_argument("--jobs", action="store_true", help="also one row per job")
     args = parser.parse_args()
-    runs = json.loads((args.stages / "runs.json").read_text())["runs"] if (args.stages / "runs.json").is_file() else []
+    spans = elapsed(args.stages)  # every run's span and their total, as reproduce.json reports them
+    runs, total = spans["runs"], spans["wall_s"]
     print("| run | started | last seen | wall (min) | jobs done | finished |\n|---|---|---|---|---|---|")
     for i, r in enumerate(runs, 1):
         wall = (_seconds(r["last_seen"]) - _seconds(r["started"])) / 60
         print(f"| {i} | {r['started']} | {r['last_seen']} | {wall:.1f} | {r['jobs_done']} | {r['finished']} |")
-    total = sum(_seconds(r["last_seen"]) - _seconds(r["started"]) for r in runs)
     print(f"\nTotal wall time over {len(runs)} run(s): {total / 60:.1f} min ({total / 3600:.2f} h)\n")
     times = job_times(args.stages)
     by_stage: dict[str, list[float]] = {}
