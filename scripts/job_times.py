@@ -9,16 +9,10 @@ Jobs run two at a time, so the stages' sums add up to about twice the wall time.
 from __future__ import annotations
 
 import argparse
-import calendar
 import json
-import time
 from pathlib import Path
 
-from assistive_teleop.jobgraph import elapsed
-
-
-def _seconds(stamp: str) -> float:  # jobgraph's stamp format
-    return calendar.timegm(time.strptime(stamp, "%Y-%m-%dT%H:%M:%SZ"))
+from assistive_teleop.jobgraph import elapsed, stamp_seconds
 
 
 def job_times(stages: Path) -> dict[str, float]:
@@ -29,7 +23,9 @@ def job_times(stages: Path) -> dict[str, float]:
             continue
         job = json.loads(marker.read_text())
         if "started" in job and "finished" in job:
-            out[str(marker.relative_to(stages).with_suffix(""))] = _seconds(job["finished"]) - _seconds(job["started"])
+            out[str(marker.relative_to(stages).with_suffix(""))] = stamp_seconds(job["finished"]) - stamp_seconds(
+                job["started"]
+            )
     return out
 
 
@@ -42,7 +38,7 @@ def main() -> None:
     runs, total = spans["runs"], spans["wall_s"]
     print("| run | started | last seen | wall (min) | jobs done | finished |\n|---|---|---|---|---|---|")
     for i, r in enumerate(runs, 1):
-        wall = (_seconds(r["last_seen"]) - _seconds(r["started"])) / 60
+        wall = (stamp_seconds(r["last_seen"]) - stamp_seconds(r["started"])) / 60
         print(f"| {i} | {r['started']} | {r['last_seen']} | {wall:.1f} | {r['jobs_done']} | {r['finished']} |")
     print(f"\nTotal wall time over {len(runs)} run(s): {total / 60:.1f} min ({total / 3600:.2f} h)\n")
     times = job_times(args.stages)

@@ -186,13 +186,14 @@ class _Row:
     wall_seconds: float | None
 
 
-def _wanted(cfg: CollectConfig, seed: int) -> bool:
-    """Whether ``seed`` is one of ``cfg``'s (with ``drop_failed`` the range has no fixed end)."""
-    return cfg.seed <= seed < (cfg.seed + _max_seeds(cfg) if cfg.drop_failed else cfg.seed + cfg.episodes)
-
-
 def _max_seeds(cfg: CollectConfig) -> int:
+    """How many seeds from ``cfg.seed`` on may be tried: EPISODES, or with ``drop_failed`` up to twice that."""
     return 2 * cfg.episodes if cfg.drop_failed else cfg.episodes
+
+
+def _wanted(cfg: CollectConfig, seed: int) -> bool:
+    """Whether ``seed`` is one of ``cfg``'s."""
+    return cfg.seed <= seed < cfg.seed + _max_seeds(cfg)
 
 
 def _kept(cfg: CollectConfig, rows: dict[int, _Row]) -> int:

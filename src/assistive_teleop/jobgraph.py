@@ -31,7 +31,7 @@ from typing import Any
 
 from assistive_teleop.errors import AssistiveTeleopError, ConfigError
 
-__all__ = ["Job", "JobFailed", "elapsed", "run_graph"]
+__all__ = ["Job", "JobFailed", "elapsed", "run_graph", "stamp_seconds"]
 
 SPAN_REFRESH_S = 60.0  # how often a run re-writes its span's end in runs.json (a kill loses at most this)
 
@@ -102,7 +102,8 @@ def _now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
 
-def _iso_seconds(stamp: str) -> float:
+def stamp_seconds(stamp: str) -> float:
+    """Seconds since the epoch of one of this module's UTC stamps (``_now``'s format)."""
     return calendar.timegm(time.strptime(stamp, "%Y-%m-%dT%H:%M:%SZ"))
 
 
@@ -110,7 +111,7 @@ def elapsed(root: Path) -> dict[str, Any]:
     """Every run's span on the graph in ``root`` and their total wall time (``{"runs": [], "wall_s": 0}`` if none)."""
     path = root / "runs.json"
     runs: list[dict[str, Any]] = json.loads(path.read_text())["runs"] if path.is_file() else []
-    wall = sum(_iso_seconds(r["last_seen"]) - _iso_seconds(r["started"]) for r in runs)
+    wall = sum(stamp_seconds(r["last_seen"]) - stamp_seconds(r["started"]) for r in runs)
     return {"runs": runs, "wall_s": float(wall)}
 
 
