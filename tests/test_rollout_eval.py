@@ -349,7 +349,9 @@ def test_eval_refuses_seeds_the_checkpoint_trained_on(tmp_path, tiny_checkpoint)
         checkpoint=tiny_checkpoint, tasks=("stack",), episodes=3, seed_start=1, modes=("auto_pretrained",),
         workers=1, out=tmp_path,
     )  # fmt: skip
-    with pytest.raises(ConfigError, match=r"trained on 2 of the evaluation scenes of stack \(seeds 1..2\)"):
+    with pytest.raises(
+        ConfigError, match=r"trained \(or was chosen\) on 2 of the evaluation scenes of stack \(seeds 1..2\)"
+    ):
         run_eval(cmd)
 
 

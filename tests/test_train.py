@@ -95,6 +95,7 @@ def test_resume_after_interruption_matches_an_uninterrupted_run(tmp_path: Path) 
     train(preset, TRAIN, VALID, tmp_path / "split", steps=5, progress=False)  # "killed" after 5 steps
     resumed = train(preset, TRAIN, VALID, tmp_path / "split", steps=10, progress=False)
     assert whole.steps == resumed.steps == 10
+    assert not (tmp_path / "whole" / "steps").exists()  # no step checkpoints unless keep_every asks
     a = load_file(str(tmp_path / "whole" / "last" / "model.safetensors"))
     b = load_file(str(tmp_path / "split" / "last" / "model.safetensors"))
     assert all(torch.equal(a[k], b[k]) for k in a)
@@ -109,6 +110,28 @@ def test_resume_after_interruption_matches_an_uninterrupted_run(tmp_path: Path) 
         assert {k: v for k, v in rec["final_losses"].items() if k != "train"} == {
             k: v for k, v in h.items() if k.startswith("valid_")
         }
+
+
+def test_keep_every_keeps_each_steps_weights_across_a_resume(tmp_path: Path) -> None:
+    preset = replace(TINY, eval_every=4, checkpoint_every=3)
+    whole = train(preset, TRAIN, VALID, tmp_path / "whole", steps=8, progress=False, keep_every=2)
+    train(preset, TRAIN, VALID, tmp_path / "split", steps=3, progress=False, keep_every=2)  # "killed" after 3
+    train(preset, TRAIN, VALID, tmp_path / "split", steps=8, progress=False, keep_every=2)
+    kept = sorted(p.name for p in (tmp_path / "split" / "steps").iterdir())
+    assert kept == ["step_000002", "step_000004", "step_000006", "step_000008"]
+    for name in kept:
+        a = load_file(str(tmp_path / "whole" / "steps" / name / "model.safetensors"))
+        b = load_file(str(tmp_path / "split" / "steps" / name / "model.safetensors"))
+        assert all(torch.equal(a[k], b[k]) for k in a)
+        assert not (tmp_path / "split" / "steps" / name / "optimizer.safetensors").exists()
+    final = load_file(str(tmp_path / "whole" / "last" / "model.safetensors"))
+    step8 = load_file(str(tmp_path / "whole" / "steps" / "step_000008" / "model.safetensors"))
+    assert all(torch.equal(final[k], step8[k]) for k in final)
+    rec = json.loads((tmp_path / "whole" / "steps" / "step_000004" / "config.json").read_text())["training"]
+    (h,) = [h for h in whole.history if h["step"] == 4]
+    assert rec["steps"] == rec["valid_step"] == 4 and rec["final_losses"]["valid_loss"] == h["valid_loss"]
+    with pytest.raises(ConfigError, match="keep_every"):
+        train(preset, TRAIN, VALID, tmp_path / "bad", steps=2, progress=False, keep_every=-1)
 
 
 def test_resuming_into_another_model_or_a_damaged_state_says_so(tmp_path: Path) -> None:

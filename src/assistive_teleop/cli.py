@@ -15,6 +15,7 @@ from assistive_teleop.eval.forecast_quality import ForecastQualityCommand
 from assistive_teleop.reproduce import ReproduceCommand
 from assistive_teleop.train.card import CardCommand
 from assistive_teleop.train.command import FinetuneCommand, TrainCommand
+from assistive_teleop.train.select import SelectCommand
 from assistive_teleop.ui.app import AppConfig
 
 __all__ = ["main"]
@@ -48,6 +49,13 @@ def finetune(cfg: Annotated[FinetuneCommand, tyro.conf.OmitArgPrefixes]) -> None
     from assistive_teleop.train.command import run_finetune
 
     run_finetune(cfg)
+
+
+def select(cfg: Annotated[SelectCommand, tyro.conf.OmitArgPrefixes]) -> None:
+    """Choose a run's checkpoint (steps/, best/, last/) by success alone on dev scenes; it becomes RUN/best."""
+    from assistive_teleop.train.select import select_checkpoint
+
+    select_checkpoint(cfg)
 
 
 def import_robomimic(cfg: Annotated[ImportRobomimicCommand, tyro.conf.OmitArgPrefixes]) -> None:
@@ -116,6 +124,7 @@ def _commands() -> dict[str, Callable[..., Any]]:
         "inspect": inspect,
         "train": train,
         "finetune": finetune,
+        "select": select,
         "eval": evaluate,
         "teleop": teleop,
         "reproduce": reproduce,

@@ -74,8 +74,8 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
                 overlap = sorted(seen.intersection(seeds))
                 if overlap and not cmd.allow_seed_overlap:
                     raise ConfigError(
-                        f"checkpoint {path} trained on {len(overlap)} of the evaluation scenes of {task} "
-                        f"(seeds {overlap[0]}..{overlap[-1]}); choose --seed-start past them"
+                        f"checkpoint {path} trained (or was chosen) on {len(overlap)} of the evaluation scenes of "
+                        f"{task} (seeds {overlap[0]}..{overlap[-1]}); choose --seed-start past them"
                     )
                 ckpts.setdefault(task, {})[mode] = str(path)
             ask = cmd.ask_threshold if mode == "assistive_ask" else None

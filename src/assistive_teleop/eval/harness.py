@@ -69,7 +69,8 @@ def checkpoint_for(root: Path, task: str) -> Path:
 
 
 def training_seeds(checkpoint: Path) -> dict[str, set[int]]:
-    """Per task, the scene seeds of the episodes a checkpoint (and the checkpoints it started from) saw."""
+    """Per task, the scene seeds of the episodes a checkpoint (and the checkpoints it started from) saw: those
+    it trained on, and the dev scenes it was chosen on (``train.select``)."""
     out: dict[str, set[int]] = {}
     seen: set[Path] = set()
     path: Path | None = checkpoint
@@ -82,6 +83,11 @@ def training_seeds(checkpoint: Path) -> dict[str, set[int]]:
         training = meta.get("training", {})
         for task, seeds in training.get("data_seeds", {}).items():
             out.setdefault(task, set()).update(int(s) for s in seeds)
+        selected = training.get("selected_by", {})
+        if "seeds" in selected:
+            first, last = selected["seeds"]
+            for task in selected.get("tasks", []):
+                out.setdefault(task, set()).update(range(int(first), int(last) + 1))
         init = training.get("init")
         path = Path(init) if init else None
         if path is not None and not (path / "config.json").is_file():

@@ -17,6 +17,7 @@ import tyro
 
 from assistive_teleop import spec
 from assistive_teleop.errors import CheckpointError, ConfigError, DatasetError
+from assistive_teleop.train.select import DEV_SEED_START, dev_success
 
 if TYPE_CHECKING:
     from assistive_teleop.data.episode import Episode
@@ -97,6 +98,9 @@ class _SharedOptions:
     patience: int | None = None
     """Validations without improvement of the held-out forecast error before training stops early (default:
     the preset's; 0: never stop early, run all --steps or the whole --time-budget-min)."""
+    keep_every: int = 0
+    """Keep the weights after every this many steps under OUT/steps/, to choose one by closed-loop rollouts
+    afterwards (``assistive-teleop select``); 0: keep none."""
 
 
 @dataclass(frozen=True)
@@ -290,6 +294,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
         budget_clock=cmd.budget_clock, seed=cmd.seed, record=record, condition_on_actor=cmd.condition_on_actor,
         offset_embedding=cmd.offset_embedding, object_pointer=cmd.object_pointer,
         pointer_in_object_frame=cmd.pointer_in_object_frame, pointer_lr_scale=cmd.pointer_lr_scale,
+        keep_every=cmd.keep_every,
     )  # fmt: skip
     v = result.best_valid
     print(
@@ -318,10 +323,9 @@ results/cpu/continual_v14/), and a model trained on 6 demos from 0.26 to 0.96 (c
 results/cpu/continual_v15/)."""
 
 
-COLLECTED_CHECK_SEED = 3_000_000
-"""First scene of the rollout check that follows fine-tuning between sessions (``finetune_collected``): dev
-scenes, disjoint from the demonstrations' and collections' (0-) and from every evaluation's (1_100_000-,
-2_000_000-)."""
+COLLECTED_CHECK_SEED = DEV_SEED_START
+"""First scene of the rollout check that follows fine-tuning between sessions (``finetune_collected``): the dev
+scenes of ``train.select``."""
 
 
 def _keeps_new(success_before: float, success_after: float) -> bool:
@@ -343,15 +347,13 @@ def rollout_check(
     its last weights 0.70; a round of fine-tuning on assisted episodes took that 0.70 model to 0.00-0.02;
     results/cpu/continual_v12/). This is robomimic's rule: select by rollouts.
     """
-    from assistive_teleop.eval.harness import Job, run_jobs
-
     if episodes < 1:
         raise ConfigError(f"the rollout check needs at least 1 episode per task, got {episodes}")
     seeds = range(COLLECTED_CHECK_SEED, COLLECTED_CHECK_SEED + episodes)
 
     def success(ckpt: Path) -> float:
-        jobs = [Job(t, "auto_pretrained", s, str(ckpt), t_execute=t_execute) for t in tasks for s in seeds]
-        return sum(r.success for r in run_jobs(jobs, progress=False)) / len(jobs)
+        results = dev_success(ckpt, tasks, seeds, t_execute)
+        return sum(r.success for r in results) / len(results)
 
     b, a = success(before), success(after)
     return {

@@ -4,6 +4,8 @@ One function trains: ``train(preset, train_episodes, valid_episodes, out)``. It 
 
     out/best/   the checkpoint with the lowest held-out forecast error (``preset.select_metric``; the one to use)
     out/last/   a resumable checkpoint (weights + AdamW + step + RNG), rewritten periodically
+    out/steps/step_NNNNNN/   with ``keep_every``: the weights after every that many steps, for choosing a
+                checkpoint by closed-loop rollouts afterwards (``train.select``)
     out/tb/     TensorBoard logs
 
 and resumes from ``out/last`` when it exists. Under ``torchrun`` (WORLD_SIZE > 1) it runs data-parallel
@@ -242,6 +244,7 @@ def train(
     object_pointer: bool = False,
     pointer_in_object_frame: bool = False,
     pointer_lr_scale: float = 1.0,
+    keep_every: int = 0,
 ) -> TrainResult:
     """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
 
@@ -254,7 +257,8 @@ def train(
     pointer's offsets in each object's frame; an ``init`` model that already points in the window frame is
     refused, since turning its offsets would change what it forecasts. ``pointer_lr_scale`` multiplies the
     learning rate of the pointer's weights: a pointer added at fine-tuning starts shut (gate 0) and has only the
-    fine-tuning's few hundred steps to open.
+    fine-tuning's few hundred steps to open. ``keep_every`` > 0 keeps the weights after every that many steps
+    under ``out/steps/`` (0: none).
     """
     out = Path(out)
     rank, world, device = _distributed()
@@ -266,6 +270,8 @@ def train(
         raise ConfigError(f"time budget must be positive, got {time_budget_s} s")
     if pointer_lr_scale <= 0:
         raise ConfigError(f"pointer_lr_scale must be positive, got {pointer_lr_scale}")
+    if keep_every < 0:
+        raise ConfigError(f"keep_every must be >= 0 (0: keep no step checkpoints), got {keep_every}")
     if budget_clock not in ("wall", "cpu"):
         raise ConfigError(f"budget_clock must be 'wall' or 'cpu', got {budget_clock!r}")
     # "cpu": this process's CPU seconds, so that runs sharing a loaded machine get equal compute.
@@ -374,16 +380,23 @@ def train(
             return gathered
         return states
 
+    def latest_record(final_loss: float) -> dict[str, Any]:
+        latest = history[-1] if history else {"step": -1}  # the latest validation (of these weights if at `step`)
+        valid = {k.removeprefix("valid_"): v for k, v in latest.items() if k.startswith("valid_")}
+        return training_record(final_loss, valid, int(latest["step"]))
+
     def save_last(final_loss: float) -> None:
         rng_states = gather_rng()
         if rank == 0:
             state: dict[str, Any] = {"step": step, "elapsed_s": elapsed_before + clock() - t0, "best": best}
             state |= {"best_step": best_step, "bad_evals": bad_evals, "best_valid": best_valid}
             state |= {"history": history, "rng": rng_states}
-            latest = history[-1] if history else {"step": -1}  # the latest validation (of these weights if at `step`)
-            valid = {k.removeprefix("valid_"): v for k, v in latest.items() if k.startswith("valid_")}
-            rec = training_record(final_loss, valid, int(latest["step"]))
+            rec = latest_record(final_loss)
             ckpt.save_checkpoint(last_dir, model, preset.rollout_past, preset.rollout_future, rec, opt, state)
+
+    def save_kept(final_loss: float) -> None:
+        kept = out / "steps" / f"step_{step:06d}"
+        ckpt.save_checkpoint(kept, model, preset.rollout_past, preset.rollout_future, latest_record(final_loss))
 
     def save_best(final_loss: float) -> None:
         rec = training_record(final_loss, best_valid, best_step)
@@ -444,6 +457,8 @@ def train(
         over_time = time_budget_s is not None and elapsed_before + clock() - t0 >= time_budget_s
         if _any_rank(over_time, world, device) and not stop:
             stop, stopped_by = True, "time budget"
+        if rank == 0 and keep_every and done % keep_every == 0:
+            save_kept(ema)
         if stop or done % preset.checkpoint_every == 0 or done == max_steps:
             save_last(ema)
         if stop:
