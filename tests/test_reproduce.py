@@ -129,6 +129,31 @@ def test_the_paper_graph(tmp_path: Path) -> None:
     for bad in (ReproduceCommand(finetune_steps=0), ReproduceCommand(finetune_steps=930, finetune_min=12.0)):
         with pytest.raises(ConfigError, match="finetune-steps"):
             _jobs(bad, tmp_path, tmp_path)
+    # Without --select-episodes nothing is selected and no training keeps step checkpoints.
+    assert not any(n.startswith("select/") for n in jobs) and all(jobs[n].kwargs["keep_every"] == 0 for n in models)
+    chosen = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path, select_episodes=20), tmp_path, tmp_path)}
+    assert (
+        all(chosen[n].kwargs["keep_every"] == 200 for n in models)
+        and chosen["pretrain"].kwargs.get("keep_every") is None
+    )
+    for task in ReproduceCommand().tasks:
+        for model in ("finetuned", "scratch"):
+            sel = chosen[f"select/{task}/{model}"]
+            assert (
+                sel.after == (f"train/{task}/{model}",) and sel.kwargs["run"] == tmp_path / "checkpoints" / model / task
+            )
+            assert sel.kwargs["tasks"] == (task,) and sel.kwargs["episodes"] == 20
+            assert sel.kwargs["seed_start"] >= EVAL_SEED + 57  # dev scenes: none of Table 1's
+        assert chosen[f"eval/{task}/auto_scratch"].after == (f"select/{task}/scratch",)
+        assert (
+            chosen[f"eval/{task}/assistive"].after
+            == chosen[f"eval/{task}/auto_pretrained"].after
+            == (f"select/{task}/finetuned",)
+        )
+    assert chosen["ablation/eval"].after == ("ablation/select",)
+    assert chosen["ablation/select"].kwargs["run"] == tmp_path / "checkpoints" / "no_object_loss" / "nut_round"
+    with pytest.raises(ConfigError, match="select-episodes must be >= 0"):
+        _jobs(ReproduceCommand(select_episodes=-1), tmp_path, tmp_path)
 
 
 def test_unknown_stage_and_missing_inputs_are_refused(tmp_path: Path) -> None:

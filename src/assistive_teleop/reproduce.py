@@ -8,6 +8,9 @@ The paper is a graph of jobs (``jobgraph``), each on one core, started as soon a
 - ``demos/<task>``           the task's few-shot demonstrations (35/50/35/35/50/57/35) on training seeds
 - ``train/<task>/finetuned`` the pretrained model fine-tuned on them, and ``train/<task>/scratch`` a model
                              from scratch, under the same time budget and one thread each
+- ``select/<task>/<model>``  with ``--select-episodes N``: each of those models' checkpoints (kept every
+                             ``--keep-every`` steps) drives N dev scenes alone, and the most successful
+                             becomes the model (``train.select``)
 - ``eval/<task>/<mode>``     Table 1 on held-out scenes (50 per task, 57 for F), one job per mode; the table
                              (``results/<preset>/table1``) is rewritten after each, so it always shows every
                              row measured so far
@@ -35,11 +38,12 @@ from typing import Any, Literal
 from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.jobgraph import Job, done_jobs, elapsed, run_graph
+from assistive_teleop.train.select import DEV_SEED_START
 
 __all__ = ["PAPER_TASKS", "ReproduceCommand", "reproduce"]
 
 PAPER_TASKS = ("stack", "nut_round", "kit_hexagon", "drawer_open", "bowl_in_drawer", "itch_scratch", "drinking")
-STAGES = ("corpus", "pretrain", "demos", "train", "eval", "ablation", "transfer", "ship")
+STAGES = ("corpus", "pretrain", "demos", "train", "select", "eval", "ablation", "transfer", "ship")
 TABLE_MODES = ("manual", "auto_scratch", "auto_pretrained", "assistive")
 
 # Seed ranges: training scenes from 0, evaluation scenes from EVAL_SEED; never overlapping.
@@ -76,6 +80,12 @@ class ReproduceCommand:
     steps (or stops early), so that the models do not depend on the machine's speed. A CPU-minute is not a fixed
     amount of work: 12 gave about 1300 steps on session 5's machine (bf16) and 418 on session 17's (AVX2 only)."""
     eval_episodes: int = 50
+    select_episodes: int = 0
+    """Choose each fine-tuned, scratch and ablation model among its run's checkpoints by autonomous success on
+    this many dev scenes (``train.select``; beyond the paper). 0: keep the checkpoint with the lowest held-out
+    forecast error (results/cpu/checkpoint_choice/ shows that error does not follow success alone)."""
+    keep_every: int = 200
+    """With --select-episodes: the steps between the checkpoints each training run keeps as candidates."""
     object_pointer: bool = False
     """Give every model it trains the object pointer (beyond the paper; ModelConfig.object_pointer). A
     pretrained model without one, from an earlier run, gains it when fine-tuned."""
@@ -100,6 +110,11 @@ def _budgets(cmd: ReproduceCommand) -> tuple[float, float]:
             f"--finetune-steps must be a positive number of steps and replaces --finetune-min; got "
             f"--finetune-steps {cmd.finetune_steps}"
             + (f" with --finetune-min {cmd.finetune_min}" if cmd.finetune_min else "")
+        )
+    if cmd.select_episodes < 0 or cmd.keep_every < 1:
+        raise ConfigError(
+            f"--select-episodes must be >= 0 (0: no selection) and --keep-every >= 1; got {cmd.select_episodes} "
+            f"and {cmd.keep_every}"
         )
     if cmd.through_event is not None and cmd.through_event <= cmd.t_execute:
         raise ConfigError(
@@ -126,6 +141,12 @@ def _train_job(kind: str, **kwargs: Any) -> dict[str, Any]:
     else:
         run_train(TrainCommand(**kwargs))
     return {"checkpoint": str(Path(kwargs["out"]) / "best")}
+
+
+def _select_job(**kwargs: Any) -> dict[str, Any]:  # kwargs: SelectCommand's fields
+    from assistive_teleop.train.select import SelectCommand, select_checkpoint
+
+    return select_checkpoint(SelectCommand(**kwargs, workers=1))
 
 
 def _ship_job(source: Path, dest: Path, results: tuple[Path, ...], notes: str) -> dict[str, Any]:
@@ -164,8 +185,18 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
     pointer = dict(object_pointer=cmd.object_pointer, pointer_in_object_frame=cmd.pointer_in_object_frame)
     by_steps = cmd.finetune_steps is not None
     budget = dict(steps=cmd.finetune_steps) if by_steps else dict(time_budget_min=ft_min, budget_clock="cpu")
-    train = dict(preset=cmd.preset, threads=1, **budget, **pointer)
+    selecting = cmd.select_episodes > 0
+    train = dict(preset=cmd.preset, threads=1, keep_every=cmd.keep_every if selecting else 0, **budget, **pointer)
     loop = dict(t_execute=cmd.t_execute, through_event=cmd.through_event)  # how every evaluation runs a forecast
+
+    def selection(name: str, run: Path, task: str, after: tuple[str, ...]) -> list[Job]:
+        """The job that chooses training run ``run``'s model on ``task``'s dev scenes, if models are selected."""
+        if not selecting:
+            return []
+        return [Job(name, _select_job, dict(
+            run=run, tasks=(task,), episodes=cmd.select_episodes, seed_start=DEV_SEED_START, t_execute=cmd.t_execute,
+        ), after=after)]  # fmt: skip
+
     jobs = [
         Job("corpus", _collect_job, dict(
             task="pick_place", robot="Sawyer", episodes=cmd.corpus_episodes, seed=CORPUS_SEED, out=corpus,
@@ -181,6 +212,7 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
             task=task, episodes=task_class(task).spec.finetune_demos, seed=DEMO_SEED, out=data / f"{task}.hdf5",
             summary_json=results / "collect" / f"{task}_demos.json",
         )))  # fmt: skip
+    stage = "select" if selecting else "train"  # whose jobs the evaluations wait on
     for task in cmd.tasks:
         demos = (data / f"{task}.hdf5",)
         jobs += [
@@ -190,13 +222,15 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
             Job(f"train/{task}/scratch", _train_job, dict(train, kind="train", data=demos, out=ckpt / "scratch" / task),
                 after=(f"demos/{task}",)),
         ]  # fmt: skip
-        needs = {"manual": (), "auto_scratch": (f"train/{task}/scratch",)}
+        for model in ("finetuned", "scratch"):
+            jobs += selection(f"select/{task}/{model}", ckpt / model / task, task, (f"train/{task}/{model}",))
+        needs = {"manual": (), "auto_scratch": (f"{stage}/{task}/scratch",)}
         for mode in TABLE_MODES:
             jobs.append(Job(f"eval/{task}/{mode}", _eval_job, dict(
                 checkpoint=ckpt / "finetuned", scratch_checkpoint=ckpt / "scratch", tasks=(task,), modes=(mode,),
                 episodes=cmd.eval_episodes, seed_start=EVAL_SEED, out=root / "eval" / task / mode,
                 **loop,
-            ), after=needs.get(mode, (f"train/{task}/finetuned",))))  # fmt: skip
+            ), after=needs.get(mode, (f"{stage}/{task}/finetuned",))))  # fmt: skip
     if "nut_round" in cmd.tasks:
         no_obj = ckpt / "no_object_loss" / "nut_round"
         jobs += [
@@ -204,10 +238,11 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
                 train, kind="finetune", init=pretrained, data=(data / "nut_round.hdf5",), out=no_obj,
                 object_loss=False,
             ), after=("pretrain", "demos/nut_round")),
+            *selection("ablation/select", no_obj, "nut_round", ("ablation/train",)),
             Job("ablation/eval", _eval_job, dict(
                 checkpoint=no_obj, tasks=("nut_round",), episodes=cmd.eval_episodes, seed_start=EVAL_SEED,
                 modes=("auto_pretrained",), out=results / "ablation_no_object_loss", **loop,
-            ), after=("ablation/train",)),
+            ), after=("ablation/select" if selecting else "ablation/train",)),
         ]  # fmt: skip
     transfer = dict(checkpoint=pretrained, tasks=("pick_place",), episodes=50, modes=("auto_pretrained",), **loop)
     jobs += [
