@@ -98,6 +98,11 @@ def test_select_makes_the_earliest_most_successful_candidate_best_and_can_undo_i
         "rule": "rollouts", "tasks": ["stack"], "seeds": [DEV_SEED_START, DEV_SEED_START + 3], "success_rate": 0.75,
         "step": 4,
     }  # fmt: skip
+    from assistive_teleop.train.card import model_card
+
+    assert f"these weights (step 4) solved 0.75 of dev scenes {DEV_SEED_START}..{DEV_SEED_START + 3} of stack" in (
+        model_card(run / "best", (), "")
+    )
     # The scenes it was chosen on count as seen: evaluation refuses them, as it refuses the training scenes.
     assert set(range(DEV_SEED_START, DEV_SEED_START + 4)) <= training_seeds(run / "best")["stack"]
     with pytest.raises(ConfigError, match=r"\(or was chosen\) on 4 of the evaluation scenes of stack"):

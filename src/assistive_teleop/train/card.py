@@ -50,8 +50,16 @@ def model_card(checkpoint: Path, results: tuple[Path, ...] = (), notes: str = ""
         f"{tr.get('elapsed_s')} s of training{clock}, bf16 autocast: {tr.get('bf16')}, "
         f"world size {tr.get('world_size')}",
         f"- episodes: {tr.get('train_episodes')} train, {tr.get('valid_episodes')} validation",
-        "- data:",
     ]
+    sel = tr.get("selected_by", {})
+    if sel.get("rule") == "rollouts":
+        first, last = sel.get("seeds", ["?", "?"])
+        lines.append(
+            f"- chosen by `assistive-teleop select` among the run's checkpoints: these weights "
+            f"(step {sel.get('step')}) solved {sel.get('success_rate', float('nan')):.2f} of dev scenes "
+            f"{first}..{last} of {', '.join(sel.get('tasks', []))} alone, the most of any"
+        )
+    lines.append("- data:")
     for d in tr.get("data", []):
         lines.append(f"  - `{d.get('path')}` sha256 `{d.get('sha256')}`")
     for task, seeds in tr.get("data_seeds", {}).items():
