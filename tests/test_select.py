@@ -108,6 +108,14 @@ def test_select_makes_the_earliest_most_successful_candidate_best_and_can_undo_i
     with pytest.raises(ConfigError, match=r"\(or was chosen\) on 4 of the evaluation scenes of stack"):
         run_eval(EvalCommand(checkpoint=run, tasks=("stack",), episodes=4, seed_start=DEV_SEED_START,
                              modes=("auto_pretrained",), workers=1, out=tmp_path / "eval"))  # fmt: skip
+    cfg = run / "best" / "config.json"
+    good = cfg.read_text()
+    meta = json.loads(good)
+    meta["training"]["selected_by"]["seeds"] = "3000000"
+    cfg.write_text(json.dumps(meta))
+    with pytest.raises(CheckpointError, match=r"selected_by.seeds should be \[first, last\]"):
+        training_seeds(run / "best")
+    cfg.write_text(good)
     # Selected again where none solves a scene: the validation pick is best again.
     _fake_rollouts(monkeypatch, {})
     summary = select_checkpoint(SelectCommand(run=run, episodes=4), progress=False)

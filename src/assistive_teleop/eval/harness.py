@@ -85,9 +85,15 @@ def training_seeds(checkpoint: Path) -> dict[str, set[int]]:
             out.setdefault(task, set()).update(int(s) for s in seeds)
         selected = training.get("selected_by", {})
         if "seeds" in selected:
-            first, last = selected["seeds"]
+            try:
+                first, last = (int(s) for s in selected["seeds"])
+            except (TypeError, ValueError) as e:
+                raise CheckpointError(
+                    f"{path / 'config.json'}: training.selected_by.seeds should be [first, last], got "
+                    f"{selected['seeds']!r}; run `assistive-teleop select` on its run again"
+                ) from e
             for task in selected.get("tasks", []):
-                out.setdefault(task, set()).update(range(int(first), int(last) + 1))
+                out.setdefault(task, set()).update(range(first, last + 1))
         init = training.get("init")
         path = Path(init) if init else None
         if path is not None and not (path / "config.json").is_file():
