@@ -23,9 +23,8 @@ def job_times(stages: Path) -> dict[str, float]:
             continue
         job = json.loads(marker.read_text())
         if "started" in job and "finished" in job:
-            out[str(marker.relative_to(stages).with_suffix(""))] = stamp_seconds(job["finished"]) - stamp_seconds(
-                job["started"]
-            )
+            span = stamp_seconds(job["finished"]) - stamp_seconds(job["started"])
+            out[str(marker.relative_to(stages).with_suffix(""))] = span
     return out
 
 

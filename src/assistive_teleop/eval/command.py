@@ -51,7 +51,7 @@ def _episodes_for(task: str, n: int) -> int:
 
 
 def run_eval(cmd: EvalCommand) -> dict[str, Any]:
-    from assistive_teleop.eval.harness import MODES, SIMULATOR_ERROR, Job, checkpoint_for, run_jobs, training_seeds
+    from assistive_teleop.eval.harness import MODES, SIMULATOR_ERROR, Job, checkpoint_for, run_jobs, seen_among
     from assistive_teleop.eval.report import write_report
 
     unknown = set(cmd.modes) - set(MODES)
@@ -70,8 +70,7 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
                     flag = "--scratch-checkpoint" if mode == "auto_scratch" else "--checkpoint"
                     raise ConfigError(f"mode {mode} needs {flag}; drop the mode with --modes or pass the checkpoint")
                 path = checkpoint_for(root, task)
-                seen = training_seeds(path).get(task, set())
-                overlap = sorted(seen.intersection(seeds))
+                overlap = seen_among(path, task, seeds)
                 if overlap and not cmd.allow_seed_overlap:
                     raise ConfigError(
                         f"checkpoint {path} trained (or was chosen) on {len(overlap)} of the evaluation scenes of "

@@ -26,7 +26,16 @@ from typing import Any, Literal
 from assistive_teleop import spec
 from assistive_teleop.errors import CheckpointError, ConfigError, SimulationError
 
-__all__ = ["MODES", "EpisodeResult", "Job", "checkpoint_for", "eval_operator", "run_jobs", "training_seeds"]
+__all__ = [
+    "MODES",
+    "EpisodeResult",
+    "Job",
+    "checkpoint_for",
+    "eval_operator",
+    "run_jobs",
+    "seen_among",
+    "training_seeds",
+]
 
 Mode = Literal["manual", "auto_scratch", "auto_pretrained", "assistive", "assistive_ask"]
 MODES: tuple[Mode, ...] = ("manual", "auto_scratch", "auto_pretrained", "assistive", "assistive_ask")
@@ -99,6 +108,11 @@ def training_seeds(checkpoint: Path) -> dict[str, set[int]]:
         if path is not None and not (path / "config.json").is_file():
             path = None
     return out
+
+
+def seen_among(checkpoint: Path, task: str, seeds: Iterable[int]) -> list[int]:
+    """The scenes of ``task`` among ``seeds`` that ``checkpoint`` trained (or was chosen) on, sorted."""
+    return sorted(training_seeds(checkpoint).get(task, set()).intersection(seeds))
 
 
 # ---- workers ---------------------------------------------------------------------------------------------------

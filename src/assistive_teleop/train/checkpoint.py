@@ -30,7 +30,15 @@ from assistive_teleop.model.config import ModelConfig
 from assistive_teleop.model.network import ForecastTransformer
 from assistive_teleop.model.normalizer import Normalizer
 
-__all__ = ["FORMAT", "Checkpoint", "file_sha256", "load_checkpoint", "load_train_state", "save_checkpoint"]
+__all__ = [
+    "FORMAT",
+    "Checkpoint",
+    "file_sha256",
+    "load_checkpoint",
+    "load_train_state",
+    "save_checkpoint",
+    "write_dir_atomically",
+]
 
 FORMAT = "assistive-teleop-forecaster"
 VERSION = 1
@@ -55,7 +63,7 @@ class Checkpoint:
     path: Path | None = None
 
 
-def _write_dir_atomically(out: Path, files: dict[str, bytes | dict[str, torch.Tensor] | dict[str, Any]]) -> None:
+def write_dir_atomically(out: Path, files: dict[str, bytes | dict[str, torch.Tensor] | dict[str, Any]]) -> None:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
@@ -99,7 +107,7 @@ def save_checkpoint(
         tensors = {f"state.{i}.{k}": torch.as_tensor(v) for i, st in sd["state"].items() for k, v in st.items()}
         files["optimizer.safetensors"] = tensors or {"_empty": torch.zeros(1)}
         files["train_state.json"] = {**train_state, "param_groups": sd["param_groups"]}
-    _write_dir_atomically(Path(out), files)
+    write_dir_atomically(Path(out), files)
     return Path(out)
 
 

@@ -20,9 +20,7 @@ success is written to ``RUN/selection.json``. The chosen checkpoint records the 
 from __future__ import annotations
 
 import json
-import os
 import shlex
-import shutil
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -123,23 +121,18 @@ def _run_tasks(run: Path, tasks: Sequence[str]) -> list[str]:
 
 def _copy_checkpoint(src: Path, dst: Path, selected_by: dict[str, Any]) -> None:
     """``src``'s weights and config into ``dst`` (replaced whole, never half-written), the selection recorded."""
-    tmp = dst.with_name(f".{dst.name}.tmp-{os.getpid()}")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    shutil.copy2(src / "model.safetensors", tmp / "model.safetensors")
+    from safetensors.torch import load_file
+
+    from assistive_teleop.train.checkpoint import write_dir_atomically
+
     meta = json.loads((src / "config.json").read_text())
     meta["training"]["selected_by"] = selected_by
-    (tmp / "config.json").write_text(json.dumps(meta, indent=2))
-    old = dst.with_name(f".{dst.name}.old-{os.getpid()}")
-    if dst.exists():
-        dst.rename(old)
-    tmp.rename(dst)
-    shutil.rmtree(old, ignore_errors=True)
+    write_dir_atomically(dst, {"model.safetensors": load_file(str(src / "model.safetensors")), "config.json": meta})
 
 
 def select_checkpoint(cmd: SelectCommand, progress: bool = True) -> dict[str, Any]:
     """Run the selection that the module docstring describes; returns what it writes to ``RUN/selection.json``."""
-    from assistive_teleop.eval.harness import training_seeds
+    from assistive_teleop.eval.harness import seen_among
 
     run = cmd.run
     if cmd.episodes < 1:
@@ -151,7 +144,7 @@ def select_checkpoint(cmd: SelectCommand, progress: bool = True) -> dict[str, An
     seeds = list(range(cmd.seed_start, cmd.seed_start + cmd.episodes))
     pick = _validation_pick(run)
     for task in tasks:
-        overlap = sorted(training_seeds(pick).get(task, set()) & set(seeds))
+        overlap = seen_among(pick, task, seeds)
         if overlap:
             raise ConfigError(
                 f"the run trained on {len(overlap)} of the dev scenes of {task} (seeds {overlap[0]}..{overlap[-1]}); "
