@@ -152,6 +152,8 @@ def test_resuming_into_another_model_or_a_damaged_state_says_so(tmp_path: Path) 
 def test_time_budget_stops_training(tmp_path: Path) -> None:
     r = train(TINY, TRAIN, VALID, tmp_path / "run", steps=100_000, time_budget_s=1.0, progress=False)
     assert r.stopped_by == "time budget" and r.steps < 100_000
+    # Its final weights were validated too (they may be the best), whatever the step it stopped at.
+    assert r.history[-1]["step"] == r.steps
     # Counted in CPU seconds of this process (equal compute for jobs sharing a machine): also stops.
     t0 = time.process_time()
     r = train(

@@ -440,7 +440,10 @@ def train(
 
         done = step
         stop = False
-        if done % preset.eval_every == 0 or done == max_steps:
+        over_time = time_budget_s is not None and elapsed_before + clock() - t0 >= time_budget_s
+        over_time = _any_rank(over_time, world, device)
+        # A run stopped by its budget validates its final weights too, so that they can become best.
+        if done % preset.eval_every == 0 or done == max_steps or over_time:
             val = evaluate(model, valid_batches, preset, bf16)
             history.append({"step": done, "train_loss": ema, **{f"valid_{k}": v for k, v in val.items()}})
             if writer is not None:
@@ -454,8 +457,7 @@ def train(
                 bad_evals += 1
                 if preset.patience and bad_evals >= preset.patience:
                     stop, stopped_by = True, "early stopping"
-        over_time = time_budget_s is not None and elapsed_before + clock() - t0 >= time_budget_s
-        if _any_rank(over_time, world, device) and not stop:
+        if over_time and not stop:
             stop, stopped_by = True, "time budget"
         if rank == 0 and keep_every and done % keep_every == 0:
             save_kept(ema)
