@@ -8,7 +8,7 @@ import torch
 
 from assistive_teleop import geometry, spec
 from assistive_teleop.errors import ConfigError
-from assistive_teleop.model.loss import LossConfig, box_corners, corner_distance, forecast_loss
+from assistive_teleop.model.loss import LossConfig, box_corners, corner_distance, forecast_loss, horizon_weight
 
 
 def random_poses(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -181,3 +181,13 @@ def test_a_float_mask_weighs_steps_and_zero_weight_steps_do_not_count() -> None:
     got = _loss(pred_s, pred_a, dict(b, loss_mask=weight2), LossConfig())
     want = _loss(torch.cat([pred_s, pred_s]), torch.cat([pred_a, pred_a]), twice, LossConfig())
     assert torch.allclose(got, want, atol=1e-6)
+
+
+def test_horizon_weight_decays_from_the_forecast_point_and_is_off_at_zero() -> None:
+    observed = torch.tensor([[True, True, False, False, False], [True, False, False, False, False]])
+    w = horizon_weight(observed, tau=2.0)
+    np.testing.assert_allclose(w[0].numpy(), [1, 1, 1, np.exp(-0.5), np.exp(-1.0)], rtol=1e-6)
+    np.testing.assert_allclose(w[1].numpy(), [1, 1, np.exp(-0.5), np.exp(-1.0), np.exp(-1.5)], rtol=1e-6)
+    assert torch.equal(horizon_weight(observed, tau=0.0), torch.ones(2, 5))
+    with pytest.raises(ConfigError, match="horizon_tau"):
+        LossConfig(horizon_tau=-1.0)

@@ -220,6 +220,9 @@ def test_train_command_learning_rate_options() -> None:
     w = preset_for(train_cmd(nudge_s=2.0, max_intervention_s=3.0, human_weight=1.5, robot_weight=0.0)).step_weights
     assert (w.nudge_s, w.max_intervention_s, w.human, w.robot) == (2.0, 3.0, 1.5, 0.0)
     assert preset_for(train_cmd()).loss.gripper_weight == CPU.loss.gripper_weight
+    assert preset_for(train_cmd(horizon_tau=20.0)).loss == LossConfig(horizon_tau=20.0)
+    with pytest.raises(ConfigError, match="horizon_tau"):
+        preset_for(train_cmd(horizon_tau=-1.0))
     assert preset_for(train_cmd(gripper_weight=0.05, object_loss=False)).loss == LossConfig(0.05, object_loss=False)
     with pytest.raises(ConfigError, match="gripper_weight"):
         preset_for(train_cmd(gripper_weight=-1.0))
@@ -233,6 +236,25 @@ def test_train_command_learning_rate_options() -> None:
     ft = FinetuneCommand(init=Path("c"), data=(Path("x.hdf5"),), out=Path("o"), lr=1e-4, lr_end=1e-6, steps=300)
     s = _with_schedule(finetune_preset(CPU, ft.lr), ft).schedule
     assert (s.lr_start, s.lr_end, s.decay_steps, s.follow_budget) == (1e-4, 1e-6, 300, False)
+
+
+def test_horizon_tau_weighs_the_training_loss_and_leaves_validation_uniform(tmp_path: Path) -> None:
+    from assistive_teleop.model.loss import LossConfig
+    from assistive_teleop.train.loop import _fixed_windows, _loss, batch_to_torch, evaluate
+
+    near = replace(TINY, loss=LossConfig(horizon_tau=3.0))
+    r = train(TINY, TRAIN, VALID, tmp_path / "run", steps=4, progress=False)
+    assert r.model is not None
+    batches = _fixed_windows(VALID, TINY, 16, seed=0)
+    assert evaluate(r.model, batches, near) == evaluate(r.model, batches, TINY)
+    t = batch_to_torch(batches[0], torch.device("cpu"))
+    with torch.no_grad():
+        assert not torch.allclose(_loss(r.model, t, near, False)[0], _loss(r.model, t, TINY, False)[0])
+    # Trained with it, the same seed and data give other weights.
+    r2 = train(near, TRAIN, VALID, tmp_path / "near", steps=4, progress=False)
+    assert r2.model is not None
+    w1, w2 = r.model.state_dict(), r2.model.state_dict()
+    assert any(not torch.equal(w1[k], w2[k]) for k in w1)
 
 
 def _ddp_worker(rank: int, port: int, out: str) -> None:

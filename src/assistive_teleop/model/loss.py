@@ -10,7 +10,7 @@ import torch.nn.functional as F
 from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 
-__all__ = ["LossConfig", "box_corners", "corner_distance", "forecast_loss", "quat_matrix"]
+__all__ = ["LossConfig", "box_corners", "corner_distance", "forecast_loss", "horizon_weight", "quat_matrix"]
 
 # The eight corners of a unit box as signs, (8, 3), in the order of geometry.box_corners.
 _CORNER_SIGNS = torch.tensor(
@@ -24,10 +24,27 @@ class LossConfig:
 
     gripper_weight: float = 1.0  # λ on BCE(gripper state) + BCE(gripper command)
     object_loss: bool = True
+    # Beyond the paper (0: off, the paper's uniform weights). A future step k steps after the forecast point
+    # weighs exp(-k / horizon_tau) in training: the rollout executes only a forecast's first T_e actions, while
+    # under uniform weights the far future, where the demonstrations disagree most, takes most of the gradient.
+    horizon_tau: float = 0.0
 
     def __post_init__(self) -> None:
         if self.gripper_weight < 0:
             raise ConfigError(f"LossConfig.gripper_weight must be >= 0, got {self.gripper_weight}")
+        if self.horizon_tau < 0:
+            raise ConfigError(f"LossConfig.horizon_tau must be >= 0 steps (0: off), got {self.horizon_tau}")
+
+
+def horizon_weight(observed: torch.Tensor, tau: float) -> torch.Tensor:
+    """(B, T) exp(-k / tau) at each future step, k = 0 at the window's first unobserved step; 1 on the past.
+
+    ``observed`` (B, T) bool marks the past (t < T_p). ``tau`` <= 0 gives all ones (the paper's weights).
+    """
+    if tau <= 0:
+        return torch.ones(observed.shape, device=observed.device)
+    k = ((~observed).float().cumsum(-1) - 1.0).clamp_min(0.0)  # (B, T) steps after the forecast point
+    return torch.exp(-k / tau)
 
 
 def quat_matrix(q: torch.Tensor) -> torch.Tensor:

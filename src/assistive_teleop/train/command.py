@@ -37,6 +37,10 @@ class _SharedOptions:
     gripper_weight: float | None = None
     """λ on the two gripper BCE terms (default: the preset's). The pose terms are corner distances in metres
     (~0.03 once trained) while the BCE terms stay near 0.5, so λ sets how much of the loss is gripper timing."""
+    horizon_tau: float = 0.0
+    """Weigh a future step k steps after the forecast point exp(-k / TAU) in the training loss (beyond the
+    paper, model.loss.LossConfig; the rollout executes only a forecast's first T_e actions). 0: the paper's
+    uniform weights. Validation stays uniform."""
     human_weight: float = 2.0
     """Loss weight of human-intervention steps in assisted episodes (Sirius); demonstrations weigh 1."""
     pre_intervention_s: float = 10.0
@@ -237,6 +241,8 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
         preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, object_loss=False))
     if cmd.gripper_weight is not None:  # LossConfig checks the sign
         preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, gripper_weight=cmd.gripper_weight))
+    if cmd.horizon_tau:  # LossConfig checks the sign
+        preset = dataclasses.replace(preset, loss=dataclasses.replace(preset.loss, horizon_tau=cmd.horizon_tau))
     weights = StepWeights(
         human=cmd.human_weight,
         pre_intervention_s=cmd.pre_intervention_s,

@@ -33,7 +33,7 @@ from tqdm import tqdm
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.data.windows import WindowBatch, WindowSampler, window_statistics
 from assistive_teleop.errors import CheckpointError, ConfigError, DatasetError
-from assistive_teleop.model.loss import forecast_loss
+from assistive_teleop.model.loss import forecast_loss, horizon_weight
 from assistive_teleop.model.network import ForecastTransformer
 from assistive_teleop.model.normalizer import Normalizer
 from assistive_teleop.train import checkpoint as ckpt
@@ -110,20 +110,23 @@ def with_added_parts(model: ForecastTransformer, *fields: str) -> ForecastTransf
 
 
 def _loss(
-    model: torch.nn.Module, t: dict[str, torch.Tensor], preset: TrainPreset, bf16: bool
+    model: torch.nn.Module, t: dict[str, torch.Tensor], preset: TrainPreset, bf16: bool, training: bool = True
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor], torch.Tensor]:
+    """The loss of batch ``t``; ``training=False`` (validation) weighs every future step alike whatever
+    ``LossConfig.horizon_tau`` says, so that held-out numbers compare across runs."""
     with autocast(t["state"].device, bf16):
         pred_s, pred_a = model(t["state"], t["action"], t["tokens"], t["observed"], t["actor"])
+    h = horizon_weight(t["observed"], preset.loss.horizon_tau if training else 0.0)  # (B, T)
     loss, terms = forecast_loss(
         pred_s,
         pred_a,
         t["state"],
         t["action"],
-        t["loss_mask"],
+        t["loss_mask"] * h,
         t["object_mask"],
         t["extents"],
         preset.loss,
-        t["gripper_mask"],
+        t["gripper_mask"] * h,
         t["action_factor"],
     )
     return loss, terms, pred_s
@@ -140,7 +143,7 @@ def evaluate(
     n_steps = 0.0
     for b in batches:
         t = batch_to_torch(b, next(model.parameters()).device)
-        loss, terms, pred_s = _loss(model, t, preset, bf16)
+        loss, terms, pred_s = _loss(model, t, preset, bf16, training=False)
         m = t["loss_mask"]
         k = float(m.sum())
         err = torch.linalg.vector_norm(pred_s[..., :3] - t["state"][..., :3], dim=-1)  # (B, T)
