@@ -8,7 +8,14 @@ import torch
 
 from assistive_teleop import geometry, spec
 from assistive_teleop.errors import ConfigError
-from assistive_teleop.model.loss import LossConfig, box_corners, corner_distance, forecast_loss, horizon_weight
+from assistive_teleop.model.loss import (
+    LossConfig,
+    box_corners,
+    corner_distance,
+    forecast_loss,
+    forecast_offset,
+    horizon_weight,
+)
 
 
 def random_poses(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -189,5 +196,6 @@ def test_horizon_weight_decays_from_the_forecast_point_and_is_off_at_zero() -> N
     np.testing.assert_allclose(w[0].numpy(), [1, 1, 1, np.exp(-0.5), np.exp(-1.0)], rtol=1e-6)
     np.testing.assert_allclose(w[1].numpy(), [1, 1, np.exp(-0.5), np.exp(-1.0), np.exp(-1.5)], rtol=1e-6)
     assert torch.equal(horizon_weight(observed, tau=0.0), torch.ones(2, 5))
+    assert forecast_offset(observed).tolist() == [[0, 0, 0, 1, 2], [0, 0, 1, 2, 3]]
     with pytest.raises(ConfigError, match="horizon_tau"):
         LossConfig(horizon_tau=-1.0)

@@ -247,6 +247,19 @@ def test_horizon_tau_weighs_the_training_loss_and_leaves_validation_uniform(tmp_
     assert r.model is not None
     batches = _fixed_windows(VALID, TINY, 16, seed=0)
     assert evaluate(r.model, batches, near) == evaluate(r.model, batches, TINY)
+    # The error over the first T_e forecast steps, which a rollout executes, by hand.
+    from assistive_teleop import spec
+
+    err = sum_near = 0.0
+    for b in batches:
+        t = batch_to_torch(b, torch.device("cpu"))
+        with torch.no_grad():
+            pred = _loss(r.model, t, TINY, False)[2]
+        k = np.cumsum(~b.observed, axis=1) - 1
+        sel = b.loss_mask & (k < spec.T_EXECUTE)
+        err += float(np.linalg.norm(pred.numpy()[..., :3] - b.state[..., :3], axis=-1)[sel].sum())
+        sum_near += sel.sum()
+    assert evaluate(r.model, batches, TINY)["ee_ade_near"] == pytest.approx(err / sum_near, rel=1e-5)
     t = batch_to_torch(batches[0], torch.device("cpu"))
     with torch.no_grad():
         assert not torch.allclose(_loss(r.model, t, near, False)[0], _loss(r.model, t, TINY, False)[0])

@@ -10,7 +10,15 @@ import torch.nn.functional as F
 from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError
 
-__all__ = ["LossConfig", "box_corners", "corner_distance", "forecast_loss", "horizon_weight", "quat_matrix"]
+__all__ = [
+    "LossConfig",
+    "box_corners",
+    "corner_distance",
+    "forecast_loss",
+    "forecast_offset",
+    "horizon_weight",
+    "quat_matrix",
+]
 
 # The eight corners of a unit box as signs, (8, 3), in the order of geometry.box_corners.
 _CORNER_SIGNS = torch.tensor(
@@ -43,8 +51,13 @@ def horizon_weight(observed: torch.Tensor, tau: float) -> torch.Tensor:
     """
     if tau <= 0:
         return torch.ones(observed.shape, device=observed.device)
-    k = ((~observed).float().cumsum(-1) - 1.0).clamp_min(0.0)  # (B, T) steps after the forecast point
-    return torch.exp(-k / tau)
+    return torch.exp(-forecast_offset(observed) / tau)
+
+
+def forecast_offset(observed: torch.Tensor) -> torch.Tensor:
+    """(B, T) float: how many steps each future step lies after the forecast point (0 at the first); 0 on the
+    past. ``observed`` (B, T) bool marks the past."""
+    return ((~observed).float().cumsum(-1) - 1.0).clamp_min(0.0)
 
 
 def quat_matrix(q: torch.Tensor) -> torch.Tensor:

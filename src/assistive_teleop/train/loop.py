@@ -30,10 +30,11 @@ import torch.distributed as dist
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
+from assistive_teleop import spec
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.data.windows import WindowBatch, WindowSampler, window_statistics
 from assistive_teleop.errors import CheckpointError, ConfigError, DatasetError
-from assistive_teleop.model.loss import forecast_loss, horizon_weight
+from assistive_teleop.model.loss import forecast_loss, forecast_offset, horizon_weight
 from assistive_teleop.model.network import ForecastTransformer
 from assistive_teleop.model.normalizer import Normalizer
 from assistive_teleop.train import checkpoint as ckpt
@@ -136,11 +137,15 @@ def _loss(
 def evaluate(
     model: ForecastTransformer, batches: Sequence[WindowBatch], preset: TrainPreset, bf16: bool = False
 ) -> dict[str, float]:
-    """Held-out loss and end-effector average displacement error (metres) over the masked real steps."""
+    """Held-out loss and end-effector average displacement error (metres) over the masked real steps.
+
+    ``ee_ade_near`` is the same error over each window's first ``spec.T_EXECUTE`` forecast steps only: the
+    actions a rollout executes before it forecasts again.
+    """
     was_training = model.training
     model.eval()
     total: dict[str, float] = {}
-    n_steps = 0.0
+    n_steps = n_near = 0.0
     for b in batches:
         t = batch_to_torch(b, next(model.parameters()).device)
         loss, terms, pred_s = _loss(model, t, preset, bf16, training=False)
@@ -152,8 +157,13 @@ def evaluate(
             total[key] = total.get(key, 0.0) + v * k
         total["ee_ade"] = total.get("ee_ade", 0.0) + float((err * m).sum())
         n_steps += k
+        near = m * (forecast_offset(t["observed"]) < spec.T_EXECUTE)  # (B, T): the first T_e forecast steps
+        total["ee_ade_near"] = total.get("ee_ade_near", 0.0) + float((err * near).sum())
+        n_near += float(near.sum())
     model.train(was_training)
-    return {k: v / max(n_steps, 1.0) for k, v in total.items()}
+    out = {k: v / max(n_steps, 1.0) for k, v in total.items()}
+    out["ee_ade_near"] = total.get("ee_ade_near", 0.0) / max(n_near, 1.0)
+    return out
 
 
 def _distributed() -> tuple[int, int, torch.device]:

@@ -81,7 +81,7 @@ class TrainPreset:
     pad_start: int = 0
 
     def __post_init__(self) -> None:
-        metrics = ("ee_ade", "loss", "ee", "target", "objects", "gripper", "cmd")
+        metrics = ("ee_ade", "ee_ade_near", "loss", "ee", "target", "objects", "gripper", "cmd")
         if self.select_metric not in metrics:
             raise ConfigError(f"preset {self.name!r}: select_metric {self.select_metric!r} is not one of {metrics}")
         lo, hi = self.past_range
