@@ -202,3 +202,27 @@ def test_job_times_reads_each_completed_jobs_stamps_and_skips_logs_spans_and_uns
     (tmp_path / "logs").mkdir()
     (tmp_path / "logs" / "x.json").write_text(json.dumps(stamps))
     assert job_times(tmp_path) == {"corpus": 2200.0, "train/stack/scratch": 750.0}
+
+
+def test_candidate_errors_measures_every_candidate_as_validation_does_and_ranks_against_success(
+    tmp_path: Path, tiny_checkpoint: Path, stack_demos: list
+) -> None:
+    import json
+    import shutil
+
+    from assistive_teleop.train.checkpoint import load_checkpoint
+    from assistive_teleop.train.loop import _fixed_windows, evaluate
+    from assistive_teleop.train.presets import TINY
+
+    ce = _script("candidate_errors")
+    run = tmp_path / "run"
+    shutil.copytree(tiny_checkpoint.parent, run)  # best/ and last/ of a 12-step run
+    steps = sorted({json.loads((run / d / "config.json").read_text())["training"]["steps"] for d in ("best", "last")})
+    (run / "selection.json").write_text(json.dumps({"candidates": [{"step": steps[-1], "success_rate": 0.5}]}))
+    rows = ce.candidate_errors(run, stack_demos, windows=16)
+    assert [r["step"] for r in rows] == steps and rows[-1]["success_rate"] == 0.5
+    ck = load_checkpoint(rows[-1]["path"])
+    v = evaluate(ck.model, _fixed_windows(stack_demos, TINY, 16, seed=0), TINY)
+    assert (rows[-1]["ee_ade"], rows[-1]["ee_ade_near"]) == (v["ee_ade"], v["ee_ade_near"])
+    assert ce.spearman([1.0, 2.0, 3.0], [0.3, 0.2, 0.1]) == -1.0
+    assert ce.spearman([1.0, 2.0, 3.0], [0.0, 0.0, 0.0]) is None  # no ranking to compare

@@ -1,0 +1,95 @@
+"""Does a held-out forecast error rank a run's checkpoints the way their success alone does?
+
+    .venv/bin/python scripts/candidate_errors.py RUN --data DEMOS.hdf5 [DEMOS2.hdf5 ...] [--windows 512]
+        [--json F]
+
+For every candidate of a training run (``train.select.candidates``: ``steps/step_*``, the validation pick and
+``last/``), the held-out error over windows drawn from every episode of ``--data`` (both splits: pass
+demonstrations the run did not train on, e.g. ``collect --seed 3000000`` on the dev scenes), as the training's
+validation computes it (``train.loop.evaluate``, the run's own preset): ``ee_ade`` over the whole forecast and
+``ee_ade_near`` over its first T_e = 10 steps, the ones a rollout executes. Next to them, each candidate's
+success alone on the dev scenes from ``RUN/selection.json`` (``assistive-teleop select``), where there is one,
+and the Spearman rank correlation of each error with that success over the candidates (negative: a lower error
+goes with more success).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from assistive_teleop.data.episode import Episode
+from assistive_teleop.data.store import EpisodeStore
+from assistive_teleop.train.checkpoint import load_checkpoint
+from assistive_teleop.train.loop import _fixed_windows, evaluate
+from assistive_teleop.train.presets import CPU, PAPER, TINY
+from assistive_teleop.train.select import candidates
+
+
+def _ranks(x: np.ndarray) -> np.ndarray:
+    order = np.argsort(x, kind="stable")
+    r = np.empty(len(x))
+    r[order] = np.arange(len(x))
+    for v in np.unique(x):  # ties share their mean rank
+        r[x == v] = r[x == v].mean()
+    return r
+
+
+def spearman(a: list[float], b: list[float]) -> float | None:
+    """Rank correlation of ``a`` and ``b``; None where either is constant (no ranking to compare)."""
+    x, y = np.asarray(a, float), np.asarray(b, float)
+    if len(x) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return None
+    return float(np.corrcoef(_ranks(x), _ranks(y))[0, 1])
+
+
+PRESETS = {"cpu": CPU, "paper": PAPER, "tiny": TINY}
+
+
+def candidate_errors(run: Path, episodes: list[Episode], windows: int) -> list[dict[str, Any]]:
+    """One row per candidate of ``run``: step, path, ``ee_ade``, ``ee_ade_near`` on windows of ``episodes``, and
+    ``success_rate`` where ``RUN/selection.json`` has one."""
+    sel = run / "selection.json"
+    selection = json.loads(sel.read_text()) if sel.is_file() else {}
+    success = {int(c["step"]): c["success_rate"] for c in selection.get("candidates", [])}
+    rows: list[dict[str, Any]] = []
+    for cand in candidates(run):
+        ck = load_checkpoint(cand.path)
+        preset = PRESETS[ck.training["preset"].split("-")[0]]  # "cpu-finetune": the windows are the cpu preset's
+        v = evaluate(ck.model, _fixed_windows(episodes, preset, windows, seed=0), preset)
+        row = {"step": cand.step, "path": str(cand.path), "ee_ade": v["ee_ade"], "ee_ade_near": v["ee_ade_near"]}
+        rows.append(row | ({"success_rate": success[cand.step]} if cand.step in success else {}))
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("run", type=Path)
+    ap.add_argument("--data", type=Path, nargs="+", required=True)
+    ap.add_argument("--windows", type=int, default=512)
+    ap.add_argument("--json", type=Path)
+    args = ap.parse_args()
+
+    episodes: list[Episode] = []
+    for p in args.data:
+        with EpisodeStore.open(p) as store:
+            episodes += list(store.episodes("train")) + list(store.episodes("valid"))
+    rows = candidate_errors(args.run, episodes, args.windows)
+    for r in rows:
+        s = f"{r['success_rate']:.2f}" if "success_rate" in r else "-"
+        ade, near = 1000 * r["ee_ade"], 1000 * r["ee_ade_near"]
+        print(f"step {r['step']:5d}  ee_ade {ade:6.1f} mm  near {near:6.1f} mm  dev {s}")
+    scored = [r for r in rows if "success_rate" in r]
+    corr = {k: spearman([r[k] for r in scored], [r["success_rate"] for r in scored]) for k in ("ee_ade", "ee_ade_near")}
+    print("Spearman with dev success:", {k: None if v is None else round(v, 2) for k, v in corr.items()})
+    if args.json:
+        out = {"run": str(args.run), "data": [str(p) for p in args.data], "windows": args.windows}
+        args.json.write_text(json.dumps(out | {"candidates": rows, "spearman": corr}, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
