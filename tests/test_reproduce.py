@@ -109,6 +109,12 @@ def test_the_paper_graph(tmp_path: Path) -> None:
     assert [n for n in jobs if n.startswith("demos/")] == [f"demos/{t}" for t in ReproduceCommand().tasks]
     trains = [n for n in jobs if n.startswith(("train/", "pretrain", "ablation/train"))]
     assert not any(jobs[n].kwargs["object_pointer"] for n in trains)
+    assert not any(jobs[n].kwargs.get("horizon_tau") for n in trains)
+    near = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path, horizon_tau=20.0), tmp_path, tmp_path)}
+    assert all(near[n].kwargs["horizon_tau"] == 20.0 for n in trains if n != "pretrain")
+    assert "horizon_tau" not in near["pretrain"].kwargs  # pretraining keeps the paper's loss
+    with pytest.raises(ConfigError, match="--horizon-tau must be >= 0"):
+        _jobs(ReproduceCommand(out=tmp_path, horizon_tau=-1.0), tmp_path, tmp_path)
     pointed = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path, object_pointer=True), tmp_path, tmp_path)}
     assert all(pointed[n].kwargs["object_pointer"] for n in trains)
     framed = {j.name: j for j in _jobs(ReproduceCommand(out=tmp_path, pointer_in_object_frame=True, t_execute=40),

@@ -92,6 +92,10 @@ class ReproduceCommand:
     pointer_in_object_frame: bool = False
     """Give every model it trains the object pointer with each object's offset in that object's own frame
     (beyond the paper; ModelConfig.pointer_in_object_frame; results/cpu/table1_pointer_object/)."""
+    horizon_tau: float = 0.0
+    """Train every fine-tuned, scratch and ablation model with each future step k steps after the forecast point
+    weighing exp(-k / TAU) in its loss (beyond the paper; model.loss.LossConfig.horizon_tau;
+    results/cpu/horizon_weight/). Pretraining keeps the paper's uniform weights. 0: off."""
     t_execute: int = spec.T_EXECUTE
     """Actions executed per forecast in every evaluation (the paper: T_e = 10; results/cpu/t_execute/)."""
     through_event: int | None = None
@@ -116,6 +120,8 @@ def _budgets(cmd: ReproduceCommand) -> tuple[float, float]:
             f"--select-episodes must be >= 0 (0: no selection) and --keep-every >= 1; got {cmd.select_episodes} "
             f"and {cmd.keep_every}"
         )
+    if cmd.horizon_tau < 0:
+        raise ConfigError(f"--horizon-tau must be >= 0 steps (0: the paper's uniform loss), got {cmd.horizon_tau}")
     if cmd.through_event is not None and cmd.through_event <= cmd.t_execute:
         raise ConfigError(
             f"--through-event {cmd.through_event} must be more than --t-execute {cmd.t_execute}: it is how far into "
@@ -186,7 +192,10 @@ def _jobs(cmd: ReproduceCommand, root: Path, results: Path) -> list[Job]:
     by_steps = cmd.finetune_steps is not None
     budget = dict(steps=cmd.finetune_steps) if by_steps else dict(time_budget_min=ft_min, budget_clock="cpu")
     selecting = cmd.select_episodes > 0
-    train = dict(preset=cmd.preset, threads=1, keep_every=cmd.keep_every if selecting else 0, **budget, **pointer)
+    train = dict(
+        preset=cmd.preset, threads=1, keep_every=cmd.keep_every if selecting else 0, horizon_tau=cmd.horizon_tau,
+        **budget, **pointer,
+    )  # fmt: skip
     loop = dict(t_execute=cmd.t_execute, through_event=cmd.through_event)  # how every evaluation runs a forecast
 
     def selection(name: str, run: Path, task: str, after: tuple[str, ...]) -> list[Job]:
