@@ -101,7 +101,7 @@ def test_resume_after_interruption_matches_an_uninterrupted_run(tmp_path: Path) 
     assert all(torch.equal(a[k], b[k]) for k in a)
     rec = json.loads((tmp_path / "split" / "best" / "config.json").read_text())["training"]
     assert rec["seed"] == 0 and "final_losses" in rec and rec["steps"] >= 5
-    assert rec["loss"] == {"gripper_weight": preset.loss.gripper_weight, "object_loss": True}
+    assert rec["loss"] == {"gripper_weight": preset.loss.gripper_weight, "object_loss": True, "horizon_tau": 0.0}
     # Each checkpoint's validation losses are those of its own weights: best/ at its step, last/ at the final one.
     for name, step in (("best", whole.best_step), ("last", 10)):
         rec = json.loads((tmp_path / "whole" / name / "config.json").read_text())["training"]
