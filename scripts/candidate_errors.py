@@ -26,7 +26,7 @@ from assistive_teleop.data.episode import Episode
 from assistive_teleop.data.store import EpisodeStore
 from assistive_teleop.train.checkpoint import load_checkpoint
 from assistive_teleop.train.loop import _fixed_windows, evaluate
-from assistive_teleop.train.presets import CPU, PAPER, TINY
+from assistive_teleop.train.presets import PRESETS, TINY
 from assistive_teleop.train.select import candidates
 
 
@@ -47,7 +47,7 @@ def spearman(a: list[float], b: list[float]) -> float | None:
     return float(np.corrcoef(_ranks(x), _ranks(y))[0, 1])
 
 
-PRESETS = {"cpu": CPU, "paper": PAPER, "tiny": TINY}
+NAMED = {**PRESETS, "tiny": TINY}  # the tests' runs use the tiny preset
 
 
 def candidate_errors(run: Path, episodes: list[Episode], windows: int) -> list[dict[str, Any]]:
@@ -59,7 +59,7 @@ def candidate_errors(run: Path, episodes: list[Episode], windows: int) -> list[d
     rows: list[dict[str, Any]] = []
     for cand in candidates(run):
         ck = load_checkpoint(cand.path)
-        preset = PRESETS[ck.training["preset"].split("-")[0]]  # "cpu-finetune": the windows are the cpu preset's
+        preset = NAMED[ck.training["preset"].split("-")[0]]  # "cpu-finetune": the windows are the cpu preset's
         v = evaluate(ck.model, _fixed_windows(episodes, preset, windows, seed=0), preset)
         row = {"step": cand.step, "path": str(cand.path), "ee_ade": v["ee_ade"], "ee_ade_near": v["ee_ade_near"]}
         rows.append(row | ({"success_rate": success[cand.step]} if cand.step in success else {}))

@@ -117,17 +117,20 @@ def _loss(
     ``LossConfig.horizon_tau`` says, so that held-out numbers compare across runs."""
     with autocast(t["state"].device, bf16):
         pred_s, pred_a = model(t["state"], t["action"], t["tokens"], t["observed"], t["actor"])
-    h = horizon_weight(t["observed"], preset.loss.horizon_tau if training else 0.0)  # (B, T)
+    mask, gripper_mask = t["loss_mask"], t["gripper_mask"]
+    if training and preset.loss.horizon_tau > 0:
+        h = horizon_weight(t["observed"], preset.loss.horizon_tau)  # (B, T)
+        mask, gripper_mask = mask * h, gripper_mask * h
     loss, terms = forecast_loss(
         pred_s,
         pred_a,
         t["state"],
         t["action"],
-        t["loss_mask"] * h,
+        mask,
         t["object_mask"],
         t["extents"],
         preset.loss,
-        t["gripper_mask"] * h,
+        gripper_mask,
         t["action_factor"],
     )
     return loss, terms, pred_s
@@ -145,7 +148,7 @@ def evaluate(
     was_training = model.training
     model.eval()
     total: dict[str, float] = {}
-    n_steps = n_near = 0.0
+    n_steps = n_near = near_err = 0.0
     for b in batches:
         t = batch_to_torch(b, next(model.parameters()).device)
         loss, terms, pred_s = _loss(model, t, preset, bf16, training=False)
@@ -158,12 +161,10 @@ def evaluate(
         total["ee_ade"] = total.get("ee_ade", 0.0) + float((err * m).sum())
         n_steps += k
         near = m * (forecast_offset(t["observed"]) < spec.T_EXECUTE)  # (B, T): the first T_e forecast steps
-        total["ee_ade_near"] = total.get("ee_ade_near", 0.0) + float((err * near).sum())
+        near_err += float((err * near).sum())
         n_near += float(near.sum())
     model.train(was_training)
-    out = {k: v / max(n_steps, 1.0) for k, v in total.items()}
-    out["ee_ade_near"] = total.get("ee_ade_near", 0.0) / max(n_near, 1.0)
-    return out
+    return {k: v / max(n_steps, 1.0) for k, v in total.items()} | {"ee_ade_near": near_err / max(n_near, 1.0)}
 
 
 def _distributed() -> tuple[int, int, torch.device]:
