@@ -1,7 +1,7 @@
 """Does a held-out forecast error rank a run's checkpoints the way their success alone does?
 
     .venv/bin/python scripts/candidate_errors.py RUN --data DEMOS.hdf5 [DEMOS2.hdf5 ...] [--windows 512]
-        [--json F]
+        [--carry-on D [D ...]] [--json F]
 
 For every candidate of a training run (``train.select.candidates``: ``steps/step_*``, the validation pick and
 ``last/``), the held-out error over windows drawn from every episode of ``--data`` (both splits: pass
@@ -11,6 +11,10 @@ validation computes it (``train.loop.evaluate``, the run's own preset): ``ee_ade
 success alone on the dev scenes from ``RUN/selection.json`` (``assistive-teleop select``), where there is one,
 and the Spearman rank correlation of each error with that success over the candidates (negative: a lower error
 goes with more success).
+
+``--carry-on D ...`` adds, on the same windows, the errors of forecasting no model at all: the last observed
+end-effector position carried on at its last velocity with decay D (``ModelConfig.residual_ee``; D = 0: it stays
+where it is, D = 1: constant velocity), the baseline a forecaster has to beat.
 """
 
 from __future__ import annotations
@@ -21,11 +25,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
+from assistive_teleop import spec
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.data.store import EpisodeStore
+from assistive_teleop.model.loss import forecast_offset
+from assistive_teleop.model.network import carry_on
 from assistive_teleop.train.checkpoint import load_checkpoint
-from assistive_teleop.train.loop import _fixed_windows, evaluate
+from assistive_teleop.train.loop import _fixed_windows, batch_to_torch, evaluate
 from assistive_teleop.train.presets import PRESETS, TINY
 from assistive_teleop.train.select import candidates
 
@@ -66,11 +74,28 @@ def candidate_errors(run: Path, episodes: list[Episode], windows: int) -> list[d
     return rows
 
 
+def carry_on_errors(episodes: list[Episode], preset_name: str, windows: int, decay: float) -> dict[str, float]:
+    """``ee_ade`` and ``ee_ade_near`` (metres) of the carried-on last position on ``candidate_errors``' windows."""
+    preset = NAMED[preset_name]
+    err_sum = near_sum = n = n_near = 0.0
+    for b in _fixed_windows(episodes, preset, windows, seed=0):
+        t = batch_to_torch(b, torch.device("cpu"))
+        zero = torch.zeros_like(t["state"])
+        pred = carry_on(zero, t["state"], t["observed"], 0, decay, torch.zeros(spec.STATE_DIM))  # (B, T, 36)
+        err = torch.linalg.vector_norm(pred[..., :3] - t["state"][..., :3], dim=-1)  # (B, T)
+        m = t["loss_mask"].float()
+        near = m * (forecast_offset(t["observed"]) < spec.T_EXECUTE)
+        err_sum, n = err_sum + float((err * m).sum()), n + float(m.sum())
+        near_sum, n_near = near_sum + float((err * near).sum()), n_near + float(near.sum())
+    return {"ee_ade": err_sum / max(n, 1.0), "ee_ade_near": near_sum / max(n_near, 1.0)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("run", type=Path)
     ap.add_argument("--data", type=Path, nargs="+", required=True)
     ap.add_argument("--windows", type=int, default=512)
+    ap.add_argument("--carry-on", type=float, nargs="*", default=[], metavar="D")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
 
@@ -86,9 +111,14 @@ def main() -> None:
     scored = [r for r in rows if "success_rate" in r]
     corr = {k: spearman([r[k] for r in scored], [r["success_rate"] for r in scored]) for k in ("ee_ade", "ee_ade_near")}
     print("Spearman with dev success:", {k: None if v is None else round(v, 2) for k, v in corr.items()})
+    preset_name = load_checkpoint(rows[0]["path"]).training["preset"].split("-")[0] if rows else "cpu"
+    carried = {str(d): carry_on_errors(episodes, preset_name, args.windows, d) for d in args.carry_on}
+    for d, v in carried.items():
+        print(f"carried on, decay {d}:  ee_ade {1000 * v['ee_ade']:6.1f} mm  near {1000 * v['ee_ade_near']:6.1f} mm")
     if args.json:
         out = {"run": str(args.run), "data": [str(p) for p in args.data], "windows": args.windows}
-        args.json.write_text(json.dumps(out | {"candidates": rows, "spearman": corr}, indent=2) + "\n")
+        out |= {"candidates": rows, "spearman": corr, "carry_on": carried}
+        args.json.write_text(json.dumps(out, indent=2) + "\n")
 
 
 if __name__ == "__main__":

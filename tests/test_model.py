@@ -11,7 +11,7 @@ import torch
 from assistive_teleop import spec
 from assistive_teleop.data.windows import WindowSampler
 from assistive_teleop.errors import CheckpointError, ConfigError
-from assistive_teleop.model import ForecastTransformer, LossConfig, ModelConfig, forecast_loss
+from assistive_teleop.model import ForecastTransformer, LossConfig, ModelConfig, Normalizer, forecast_loss
 from assistive_teleop.train.loop import batch_to_torch
 from assistive_teleop.train.synthetic import synthetic_episodes
 
@@ -95,6 +95,41 @@ def test_residual_objects_start_from_the_last_observed_step_and_do_not_leak() ->
     torch.testing.assert_close(moved, out[:, 20:, objects] + 1.0, atol=1e-3, rtol=0)
 
 
+@pytest.mark.parametrize("decay", [0.5, 1.0, 0.0])
+def test_residual_ee_carries_the_last_observed_motion_on_and_does_not_leak(decay: float) -> None:
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)  # a dataset's statistics: the mean is what a carried-on position replaces
+    stats = [rng.normal(size=36), rng.uniform(0.5, 2, 36), rng.normal(size=8), rng.uniform(0.5, 2, 8)]
+    plain = ForecastTransformer(TINY, Normalizer(*stats)).eval()
+    model = ForecastTransformer(replace(TINY, residual_ee=True, residual_ee_decay=decay), Normalizer(*stats)).eval()
+    model.load_state_dict(plain.state_dict())
+    state, action, tokens, observed = _inputs(past=20)
+    observed[1, 7:] = False  # rows with different T_p: 20 and 7
+    s_out, a_out = model(state, action, tokens, observed)
+    p_s, p_a = plain(state, action, tokens, observed)
+    nrm = plain.normalizer
+    for out, base, x, mean in ((s_out, p_s, state, nrm.state_mean), (a_out, p_a, action, nrm.action_mean)):
+        for row, tp in ((0, 20), (1, 7)):
+            v = x[row, tp - 1, :3] - x[row, tp - 2, :3]
+            for k in (1, 2, 5, 30):
+                gain = k if decay == 1.0 else sum(decay**i for i in range(1, k + 1))
+                carried = x[row, tp - 1, :3] + gain * v
+                want = carried + base[row, tp - 1 + k, :3] - mean[:3]  # + std * (the same network output)
+                torch.testing.assert_close(out[row, tp - 1 + k, :3], want, atol=1e-5, rtol=1e-5)
+            torch.testing.assert_close(out[row, :tp], base[row, :tp])  # the past: unchanged
+        torch.testing.assert_close(out[..., 3:], base[..., 3:])  # orientations, gripper, objects: unchanged
+    s2, a2 = state.clone(), action.clone()
+    s2[0, 20:] += 5.0  # the future's inputs: no way in
+    a2[0, 20:] += 5.0
+    s2[1, 7:] += 5.0
+    a2[1, 7:] += 5.0
+    assert torch.equal(s_out, model(s2, a2, tokens, observed)[0])
+    one = observed.clone()
+    one[0, 1:] = False  # T_p = 1: no velocity, the future starts at the one observed position
+    start = plain(state, action, tokens, one)[0][0, 1:, :3] - nrm.state_mean[:3] + state[0, 0, :3]
+    torch.testing.assert_close(model(state, action, tokens, one)[0][0, 1:, :3], start)
+
+
 def test_index_embedding_tells_masked_steps_apart() -> None:
     torch.manual_seed(0)
     state, action, tokens, observed = _inputs()
@@ -118,6 +153,8 @@ def test_config_is_validated_and_round_trips() -> None:
         ModelConfig(n_embd=100, n_head=8)
     with pytest.raises(ConfigError, match="n_layer must be positive"):
         ModelConfig(n_layer=0)
+    with pytest.raises(ConfigError, match="residual_ee_decay must be in"):
+        ModelConfig(residual_ee=True, residual_ee_decay=1.5)
     assert ModelConfig.from_dict(TINY.to_dict()) == TINY
     d = TINY.to_dict()
     del d["n_head"]

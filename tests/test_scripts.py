@@ -226,3 +226,19 @@ def test_candidate_errors_measures_every_candidate_as_validation_does_and_ranks_
     assert (rows[-1]["ee_ade"], rows[-1]["ee_ade_near"]) == (v["ee_ade"], v["ee_ade_near"])
     assert ce.spearman([1.0, 2.0, 3.0], [0.3, 0.2, 0.1]) == -1.0
     assert ce.spearman([1.0, 2.0, 3.0], [0.0, 0.0, 0.0]) is None  # no ranking to compare
+    # The carried-on baselines, by hand on the same windows: in the window frame the last observed EE is at 0.
+    still, moving = ce.carry_on_errors(stack_demos, "tiny", 16, 0.0), ce.carry_on_errors(stack_demos, "tiny", 16, 1.0)
+    errs, near_errs = [], []
+    for b in _fixed_windows(stack_demos, TINY, 16, seed=0):
+        for i in range(len(b.state)):
+            tp = int(b.observed[i].sum())
+            last, v = b.state[i, tp - 1, :3], b.state[i, tp - 1, :3] - b.state[i, max(tp - 2, 0), :3]
+            for t in np.flatnonzero(b.loss_mask[i]):
+                k = t - tp + 1
+                errs.append(
+                    (np.linalg.norm(b.state[i, t, :3] - last), np.linalg.norm(b.state[i, t, :3] - last - k * v))
+                )
+                if k <= spec.T_EXECUTE:
+                    near_errs.append(errs[-1])
+    np.testing.assert_allclose([still["ee_ade"], moving["ee_ade"]], np.mean(errs, axis=0), rtol=1e-4)
+    np.testing.assert_allclose([still["ee_ade_near"], moving["ee_ade_near"]], np.mean(near_errs, axis=0), rtol=1e-4)

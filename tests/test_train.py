@@ -343,6 +343,10 @@ def test_train_and_finetune_commands_read_stores_and_record_their_data(
           "--pointer-in-object-frame"])  # fmt: skip
     cfg = load_checkpoint(framed / "best").model.cfg
     assert cfg.object_pointer and cfg.pointer_in_object_frame
+    carried = tmp_path / "ft_residual_ee"  # switched to forecasting the EE as carried on from the last step
+    main(["finetune", "--init", str(framed / "best"), "--data", str(store), "--out", str(carried), "--steps", "1",
+          "--residual-ee"])  # fmt: skip
+    assert load_checkpoint(carried / "best").model.cfg == replace(cfg, residual_ee=True)
     with pytest.raises(ConfigError, match="already points in the window frame"):  # not by one whose pointer learned
         train(TINY, TRAIN, VALID, tmp_path / "x", init=ahead / "best", steps=1, pointer_in_object_frame=True)
     with pytest.raises(SystemExit) as exit_info:  # the CLI prints the project error, no traceback
@@ -522,3 +526,28 @@ def test_pointer_lr_scale_multiplies_the_pointers_first_step_and_leaves_every_ot
             assert torch.equal(moved[10.0][k], moved[1.0][k]), k
     with pytest.raises(ConfigError, match="needs the object pointer"):
         train(TINY, TRAIN, VALID, tmp_path / "x", steps=1, progress=False, pointer_lr_scale=10.0)
+
+
+def test_residual_ee_switches_an_init_model_over_with_its_weights_and_shapes_a_new_one(tmp_path: Path) -> None:
+    base = tmp_path / "base"
+    train(TINY, TRAIN, VALID, base, steps=2, progress=False)
+    start = load_checkpoint(base / "last").model
+    assert not start.cfg.residual_ee
+    # Zero steps of change: one step at a rate of ~0 keeps the weights, so only the config differs.
+    ft = tmp_path / "ft"
+    train(replace(TINY, schedule=replace(TINY.schedule, lr_start=1e-12, lr_end=1e-12)), TRAIN, VALID, ft,
+          init=base / "last", steps=1, progress=False, residual_ee=True)  # fmt: skip
+    switched = load_checkpoint(ft / "last").model.eval()
+    assert switched.cfg == replace(start.cfg, residual_ee=True)
+    for k, v in start.state_dict().items():
+        torch.testing.assert_close(switched.state_dict()[k], v, atol=1e-9, rtol=0)
+    state, action, tokens, observed = _inputs()
+    # The same network outputs; the future EE positions now start from the last observed one, not the mean.
+    with torch.no_grad():
+        before, after = start.eval()(state, action, tokens, observed)[0], switched(state, action, tokens, observed)[0]
+    torch.testing.assert_close(after[:, :25], before[:, :25])
+    assert not torch.allclose(after[:, 25:, :3], before[:, 25:, :3])
+    torch.testing.assert_close(after[:, 25:, 3:], before[:, 25:, 3:])
+    fresh = tmp_path / "fresh"
+    train(TINY, TRAIN, VALID, fresh, steps=2, progress=False, residual_ee=True)
+    assert load_checkpoint(fresh / "best").model.cfg.residual_ee

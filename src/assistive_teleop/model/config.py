@@ -17,6 +17,8 @@ _ADDED_LATER: dict[str, Any] = {
     "use_offset_embedding": False,
     "object_pointer": False,
     "pointer_in_object_frame": False,
+    "residual_ee": False,
+    "residual_ee_decay": 0.9,
 }
 
 
@@ -67,6 +69,15 @@ class ModelConfig:
     # direction that is fixed on the object turns with it (the drinking mug's side opposite its straw, the
     # nut's handle). With zero offsets it is the same function as the window-frame pointer.
     pointer_in_object_frame: bool = False
+    # Beyond the paper: the forecast's end-effector positions (state and action target) are predicted as a change
+    # from the last observed step's, carried on at its velocity: future step k is x_last + g(k) (x_last -
+    # x_prev) + std * output, with g(k) = sum_{i=1..k} d^i for d = ``residual_ee_decay`` (1: constant velocity;
+    # 0: the last position). Otherwise a position is the dataset's mean + std * output, where the std is set
+    # by the far future's spread (about 10 cm), so the 10 steps a rollout executes need outputs exact to a few
+    # hundredths: the plain models forecast those steps no better than carrying on at the last velocity does
+    # (results/cpu/residual_ee/). d = 0.9 fits the demonstrations' first 80 steps best (same README).
+    residual_ee: bool = False
+    residual_ee_decay: float = 0.9
     state_dim: int = spec.STATE_DIM
     action_dim: int = spec.ACTION_DIM
 
@@ -88,6 +99,8 @@ class ModelConfig:
                 f"ModelConfig state/action dims ({self.state_dim}, {self.action_dim}) do not match spec.py "
                 f"({spec.STATE_DIM}, {spec.ACTION_DIM})"
             )
+        if not 0.0 <= self.residual_ee_decay <= 1.0:
+            raise ConfigError(f"ModelConfig.residual_ee_decay must be in [0, 1], got {self.residual_ee_decay}")
         if self.pointer_in_object_frame and not self.object_pointer:
             raise ConfigError("ModelConfig.pointer_in_object_frame needs object_pointer=True")
 

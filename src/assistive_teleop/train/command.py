@@ -77,6 +77,10 @@ class _SharedOptions:
     pointer_in_object_frame: bool = False
     """With the object pointer (implied): express each object's offset in that object's own frame, so that a
     grasp point fixed on the object turns with it (beyond the paper, ModelConfig.pointer_in_object_frame)."""
+    residual_ee: bool = False
+    """Forecast the end-effector positions as a change from the last observed step, carried on at its velocity
+    (beyond the paper, ModelConfig.residual_ee). A model without it is switched over: it has no new weights,
+    but its forecasts change until fine-tuning has relearnt them."""
     pointer_lr_scale: float = 1.0
     """Multiply the learning rate of the object pointer's weights by this (a pointer added at fine-tuning starts
     shut and has only the fine-tuning's steps to open; results/cpu/humanoid_grasp/)."""
@@ -300,7 +304,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
         budget_clock=cmd.budget_clock, seed=cmd.seed, record=record, condition_on_actor=cmd.condition_on_actor,
         offset_embedding=cmd.offset_embedding, object_pointer=cmd.object_pointer,
         pointer_in_object_frame=cmd.pointer_in_object_frame, pointer_lr_scale=cmd.pointer_lr_scale,
-        keep_every=cmd.keep_every,
+        keep_every=cmd.keep_every, residual_ee=cmd.residual_ee,
     )  # fmt: skip
     v = result.best_valid
     print(

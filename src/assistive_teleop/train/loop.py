@@ -259,6 +259,7 @@ def train(
     pointer_in_object_frame: bool = False,
     pointer_lr_scale: float = 1.0,
     keep_every: int = 0,
+    residual_ee: bool = False,
 ) -> TrainResult:
     """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
 
@@ -272,7 +273,9 @@ def train(
     refused, since turning its offsets would change what it forecasts. ``pointer_lr_scale`` multiplies the
     learning rate of the pointer's weights: a pointer added at fine-tuning starts shut (gate 0) and has only the
     fine-tuning's few hundred steps to open. ``keep_every`` > 0 keeps the weights after every that many steps
-    under ``out/steps/`` (0: none).
+    under ``out/steps/`` (0: none). ``residual_ee`` predicts the end-effector positions as carried on from the
+    last observed step (``ModelConfig.residual_ee``); unlike the parts above it has no weights and is not a
+    no-op: an ``init`` model switched to it forecasts differently until fine-tuning has relearnt its outputs.
     """
     out = Path(out)
     rank, world, device = _distributed()
@@ -308,12 +311,18 @@ def train(
                 "or start from a model without the pointer"
             )
         model = with_added_parts(model, *grow)
+        if residual_ee and not model.cfg.residual_ee:  # the same weights; only what the outputs mean changes
+            switched = ForecastTransformer(replace(model.cfg, residual_ee=True), model.normalizer)
+            switched.load_state_dict(model.state_dict())
+            model = switched
         if model.cfg.block_size < preset.window:
             raise ConfigError(
                 f"--init model has block_size {model.cfg.block_size} < the preset's window {preset.window}"
             )
     else:
         cfg = replace(preset.model, **dict.fromkeys(grow, True))
+        if residual_ee:
+            cfg = replace(cfg, residual_ee=True)
         stats_sampler = WindowSampler(
             train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
             anchor=preset.window_anchor,
