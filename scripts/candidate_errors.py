@@ -81,7 +81,7 @@ def carry_on_errors(episodes: list[Episode], preset_name: str, windows: int, dec
     for b in _fixed_windows(episodes, preset, windows, seed=0):
         t = batch_to_torch(b, torch.device("cpu"))
         zero = torch.zeros_like(t["state"])
-        pred = carry_on(zero, t["state"], t["observed"], 0, decay, torch.zeros(spec.STATE_DIM))  # (B, T, 36)
+        pred = carry_on(zero, t["state"], t["observed"], 0, decay, 0, torch.zeros(spec.STATE_DIM))  # (B, T, 36)
         err = torch.linalg.vector_norm(pred[..., :3] - t["state"][..., :3], dim=-1)  # (B, T)
         m = t["loss_mask"].float()
         near = m * (forecast_offset(t["observed"]) < spec.T_EXECUTE)

@@ -95,13 +95,14 @@ def test_residual_objects_start_from_the_last_observed_step_and_do_not_leak() ->
     torch.testing.assert_close(moved, out[:, 20:, objects] + 1.0, atol=1e-3, rtol=0)
 
 
-@pytest.mark.parametrize("decay", [0.5, 1.0, 0.0])
-def test_residual_ee_carries_the_last_observed_motion_on_and_does_not_leak(decay: float) -> None:
+@pytest.mark.parametrize(("decay", "ramp"), [(0.5, 0), (1.0, 0), (0.0, 0), (0.9, 4)])
+def test_residual_ee_carries_the_last_observed_motion_on_and_does_not_leak(decay: float, ramp: int) -> None:
     torch.manual_seed(0)
     rng = np.random.default_rng(0)  # a dataset's statistics: the mean is what a carried-on position replaces
     stats = [rng.normal(size=36), rng.uniform(0.5, 2, 36), rng.normal(size=8), rng.uniform(0.5, 2, 8)]
     plain = ForecastTransformer(TINY, Normalizer(*stats)).eval()
-    model = ForecastTransformer(replace(TINY, residual_ee=True, residual_ee_decay=decay), Normalizer(*stats)).eval()
+    cfg = replace(TINY, residual_ee=True, residual_ee_decay=decay, residual_ee_ramp=ramp)
+    model = ForecastTransformer(cfg, Normalizer(*stats)).eval()
     model.load_state_dict(plain.state_dict())
     state, action, tokens, observed = _inputs(past=20)
     observed[1, 7:] = False  # rows with different T_p: 20 and 7
@@ -114,7 +115,8 @@ def test_residual_ee_carries_the_last_observed_motion_on_and_does_not_leak(decay
             for k in (1, 2, 5, 30):
                 gain = k if decay == 1.0 else sum(decay**i for i in range(1, k + 1))
                 carried = x[row, tp - 1, :3] + gain * v
-                want = carried + base[row, tp - 1 + k, :3] - mean[:3]  # + std * (the same network output)
+                scale = min(1.0, k / ramp) if ramp else 1.0  # x std x (the same network output):
+                want = carried + scale * (base[row, tp - 1 + k, :3] - mean[:3])
                 torch.testing.assert_close(out[row, tp - 1 + k, :3], want, atol=1e-5, rtol=1e-5)
             torch.testing.assert_close(out[row, :tp], base[row, :tp])  # the past: unchanged
         torch.testing.assert_close(out[..., 3:], base[..., 3:])  # orientations, gripper, objects: unchanged
@@ -126,7 +128,8 @@ def test_residual_ee_carries_the_last_observed_motion_on_and_does_not_leak(decay
     assert torch.equal(s_out, model(s2, a2, tokens, observed)[0])
     one = observed.clone()
     one[0, 1:] = False  # T_p = 1: no velocity, the future starts at the one observed position
-    start = plain(state, action, tokens, one)[0][0, 1:, :3] - nrm.state_mean[:3] + state[0, 0, :3]
+    scale = (torch.arange(1, 50)[:, None] / ramp).clamp(max=1.0) if ramp else 1.0
+    start = scale * (plain(state, action, tokens, one)[0][0, 1:, :3] - nrm.state_mean[:3]) + state[0, 0, :3]
     torch.testing.assert_close(model(state, action, tokens, one)[0][0, 1:, :3], start)
 
 
@@ -155,6 +158,8 @@ def test_config_is_validated_and_round_trips() -> None:
         ModelConfig(n_layer=0)
     with pytest.raises(ConfigError, match="residual_ee_decay must be in"):
         ModelConfig(residual_ee=True, residual_ee_decay=1.5)
+    with pytest.raises(ConfigError, match="residual_ee_ramp must be"):
+        ModelConfig(residual_ee=True, residual_ee_ramp=-1)
     assert ModelConfig.from_dict(TINY.to_dict()) == TINY
     d = TINY.to_dict()
     del d["n_head"]

@@ -19,6 +19,7 @@ _ADDED_LATER: dict[str, Any] = {
     "pointer_in_object_frame": False,
     "residual_ee": False,
     "residual_ee_decay": 0.9,
+    "residual_ee_ramp": 0,
 }
 
 
@@ -76,8 +77,12 @@ class ModelConfig:
     # by the far future's spread (about 10 cm), so the 10 steps a rollout executes need outputs exact to a few
     # hundredths: the plain models forecast those steps no better than carrying on at the last velocity does
     # (results/cpu/residual_ee/). d = 0.9 fits the demonstrations' first 80 steps best (same README).
+    # With ``residual_ee_ramp`` R > 0 the change is scaled by min(1, k / R): the first steps after the last
+    # observed one, which carrying on already forecasts to about a centimetre, get corrections R times finer
+    # for the same output.
     residual_ee: bool = False
     residual_ee_decay: float = 0.9
+    residual_ee_ramp: int = 0
     state_dim: int = spec.STATE_DIM
     action_dim: int = spec.ACTION_DIM
 
@@ -101,6 +106,8 @@ class ModelConfig:
             )
         if not 0.0 <= self.residual_ee_decay <= 1.0:
             raise ConfigError(f"ModelConfig.residual_ee_decay must be in [0, 1], got {self.residual_ee_decay}")
+        if self.residual_ee_ramp < 0:
+            raise ConfigError(f"ModelConfig.residual_ee_ramp must be >= 0 steps (0: none), got {self.residual_ee_ramp}")
         if self.pointer_in_object_frame and not self.object_pointer:
             raise ConfigError("ModelConfig.pointer_in_object_frame needs object_pointer=True")
 

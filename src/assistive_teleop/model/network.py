@@ -215,9 +215,9 @@ class ForecastTransformer(nn.Module):
             state_out = state_out + shift[:, None]  # (B, T', 36)
         action_out = self.normalizer.unnormalize_action(self.action_head(y))  # (B, T', 8) fp32
         if self.cfg.residual_ee:  # EE positions: carried on from the last observed step + std * output
-            decay, nrm = self.cfg.residual_ee_decay, self.normalizer
-            state_out = carry_on(state_out, state, observed, predict_from, decay, nrm.state_mean)
-            action_out = carry_on(action_out, action, observed, predict_from, decay, nrm.action_mean)
+            how, nrm = (self.cfg.residual_ee_decay, self.cfg.residual_ee_ramp), self.normalizer
+            state_out = carry_on(state_out, state, observed, predict_from, *how, nrm.state_mean)
+            action_out = carry_on(action_out, action, observed, predict_from, *how, nrm.action_mean)
         if seen is not None and self.pointer is not None:
             out = self.pointer(y).float()  # (B, T', 2 * W)
             state_out, action_out = _point(out, seen, state_out, action_out, self.cfg.pointer_in_object_frame)
@@ -225,14 +225,21 @@ class ForecastTransformer(nn.Module):
 
 
 def carry_on(
-    out: torch.Tensor, x: torch.Tensor, observed: torch.Tensor, predict_from: int, decay: float, mean: torch.Tensor
+    out: torch.Tensor,
+    x: torch.Tensor,
+    observed: torch.Tensor,
+    predict_from: int,
+    decay: float,
+    ramp: int,
+    mean: torch.Tensor,
 ) -> torch.Tensor:
     """``out`` (B, T', D) with positions ``[..., :3]`` of the future steps moved from the dataset's mean to the
     last observed position of ``x`` (B, T, D) carried on at its last velocity (``ModelConfig.residual_ee``).
 
-    Future step k >= 1 steps after the last observed one (at T_p - 1) gets x_last + g(k) v, v = x_last - x_prev
-    (0 with a single observed step), g(k) = d (1 - d^k) / (1 - d) (k at d = 1). Only observed steps of ``x``
-    are read; the past's outputs are left as they are.
+    Future step k >= 1 steps after the last observed one (at T_p - 1) gets x_last + g(k) v + s(k) (out - mean),
+    v = x_last - x_prev (0 with a single observed step), g(k) = d (1 - d^k) / (1 - d) (k at d = 1), s(k) =
+    min(1, k / ramp) (1 at ramp 0). Only observed steps of ``x`` are read; the past's outputs are left as they
+    are.
     """
     B, T = x.shape[0], x.shape[1]
     rows = torch.arange(B, device=x.device)
@@ -242,7 +249,8 @@ def carry_on(
     k = (torch.arange(predict_from, T, device=x.device)[None] - (n_past[:, None] - 1)).float()  # (B, T')
     gain = k if decay == 1.0 else decay * (1.0 - decay ** k.clamp(min=0.0)) / (1.0 - decay)  # (B, T')
     carried = last[:, None] + gain[..., None] * (last - prev)[:, None]  # (B, T', 3)
-    pos = torch.where((k >= 1)[..., None], carried + out[..., :3] - mean[:3], out[..., :3])  # (B, T', 3)
+    scale = (k / ramp).clamp(max=1.0)[..., None] if ramp > 0 else 1.0  # (B, T', 1)
+    pos = torch.where((k >= 1)[..., None], carried + scale * (out[..., :3] - mean[:3]), out[..., :3])  # (B, T', 3)
     return torch.cat([pos, out[..., 3:]], dim=-1)
 
 

@@ -81,6 +81,9 @@ class _SharedOptions:
     """Forecast the end-effector positions as a change from the last observed step, carried on at its velocity
     (beyond the paper, ModelConfig.residual_ee). A model without it is switched over: it has no new weights,
     but its forecasts change until fine-tuning has relearnt them."""
+    residual_ee_ramp: int = 0
+    """With --residual-ee: scale the change from the carried-on position by min(1, k / R) at k steps ahead, so the
+    first steps get finer corrections (ModelConfig.residual_ee_ramp; 0: unscaled)."""
     pointer_lr_scale: float = 1.0
     """Multiply the learning rate of the object pointer's weights by this (a pointer added at fine-tuning starts
     shut and has only the fine-tuning's steps to open; results/cpu/humanoid_grasp/)."""
@@ -305,6 +308,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
         offset_embedding=cmd.offset_embedding, object_pointer=cmd.object_pointer,
         pointer_in_object_frame=cmd.pointer_in_object_frame, pointer_lr_scale=cmd.pointer_lr_scale,
         keep_every=cmd.keep_every, residual_ee=cmd.residual_ee,
+        residual_ee_ramp=cmd.residual_ee_ramp,
     )  # fmt: skip
     v = result.best_valid
     print(

@@ -260,6 +260,7 @@ def train(
     pointer_lr_scale: float = 1.0,
     keep_every: int = 0,
     residual_ee: bool = False,
+    residual_ee_ramp: int = 0,
 ) -> TrainResult:
     """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
 
@@ -276,6 +277,7 @@ def train(
     under ``out/steps/`` (0: none). ``residual_ee`` predicts the end-effector positions as carried on from the
     last observed step (``ModelConfig.residual_ee``); unlike the parts above it has no weights and is not a
     no-op: an ``init`` model switched to it forecasts differently until fine-tuning has relearnt its outputs.
+    ``residual_ee_ramp`` is its ``ModelConfig.residual_ee_ramp``.
     """
     out = Path(out)
     rank, world, device = _distributed()
@@ -289,6 +291,8 @@ def train(
         raise ConfigError(f"pointer_lr_scale must be positive, got {pointer_lr_scale}")
     if keep_every < 0:
         raise ConfigError(f"keep_every must be >= 0 (0: keep no step checkpoints), got {keep_every}")
+    if residual_ee_ramp and not residual_ee:
+        raise ConfigError("residual_ee_ramp scales the residual of residual_ee: pass residual_ee as well")
     if budget_clock not in ("wall", "cpu"):
         raise ConfigError(f"budget_clock must be 'wall' or 'cpu', got {budget_clock!r}")
     # "cpu": this process's CPU seconds, so that runs sharing a loaded machine get equal compute.
@@ -311,8 +315,10 @@ def train(
                 "or start from a model without the pointer"
             )
         model = with_added_parts(model, *grow)
-        if residual_ee and not model.cfg.residual_ee:  # the same weights; only what the outputs mean changes
-            switched = ForecastTransformer(replace(model.cfg, residual_ee=True), model.normalizer)
+        if residual_ee and (not model.cfg.residual_ee or model.cfg.residual_ee_ramp != residual_ee_ramp):
+            # the same weights; only what the outputs mean changes
+            cfg = replace(model.cfg, residual_ee=True, residual_ee_ramp=residual_ee_ramp)
+            switched = ForecastTransformer(cfg, model.normalizer)
             switched.load_state_dict(model.state_dict())
             model = switched
         if model.cfg.block_size < preset.window:
@@ -322,7 +328,7 @@ def train(
     else:
         cfg = replace(preset.model, **dict.fromkeys(grow, True))
         if residual_ee:
-            cfg = replace(cfg, residual_ee=True)
+            cfg = replace(cfg, residual_ee=True, residual_ee_ramp=residual_ee_ramp)
         stats_sampler = WindowSampler(
             train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
             anchor=preset.window_anchor,
