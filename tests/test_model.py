@@ -133,6 +133,20 @@ def test_residual_ee_carries_the_last_observed_motion_on_and_does_not_leak(decay
     torch.testing.assert_close(model(state, action, tokens, one)[0][0, 1:, :3], start)
 
 
+def test_without_past_actions_the_forecast_reads_only_the_past_states() -> None:
+    torch.manual_seed(0)
+    plain = ForecastTransformer(TINY).eval()
+    blind = ForecastTransformer(replace(TINY, past_actions=False)).eval()
+    blind.load_state_dict(plain.state_dict())
+    state, action, tokens, observed = _inputs(past=20)
+    other = action + torch.randn_like(action)  # other past actions (a different earlier forecast)
+    assert torch.equal(blind(state, action, tokens, observed)[0], blind(state, other, tokens, observed)[0])
+    assert not torch.allclose(plain(state, action, tokens, observed)[0], plain(state, other, tokens, observed)[0])
+    moved = state.clone()
+    moved[:, 19, :3] += 0.5  # the past states still count
+    assert not torch.allclose(blind(state, action, tokens, observed)[0], blind(moved, action, tokens, observed)[0])
+
+
 def test_index_embedding_tells_masked_steps_apart() -> None:
     torch.manual_seed(0)
     state, action, tokens, observed = _inputs()

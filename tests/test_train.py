@@ -345,8 +345,13 @@ def test_train_and_finetune_commands_read_stores_and_record_their_data(
     assert cfg.object_pointer and cfg.pointer_in_object_frame
     carried = tmp_path / "ft_residual_ee"  # switched to forecasting the EE as carried on from the last step
     main(["finetune", "--init", str(framed / "best"), "--data", str(store), "--out", str(carried), "--steps", "1",
-          "--residual-ee", "--residual-ee-ramp", "20"])  # fmt: skip
-    assert load_checkpoint(carried / "best").model.cfg == replace(cfg, residual_ee=True, residual_ee_ramp=20)
+          "--residual-ee", "--residual-ee-ramp", "20", "--no-past-actions"])  # fmt: skip
+    switched = replace(cfg, residual_ee=True, residual_ee_ramp=20, past_actions=False)
+    assert load_checkpoint(carried / "best").model.cfg == switched
+    with pytest.raises(SystemExit):  # the ramp alone: refused, with the project's error
+        main(["finetune", "--init", str(framed / "best"), "--data", str(store), "--out", str(tmp_path / "r"),
+              "--residual-ee-ramp", "20"])  # fmt: skip
+    assert "pass --residual-ee as well" in capsys.readouterr().err
     with pytest.raises(ConfigError, match="already points in the window frame"):  # not by one whose pointer learned
         train(TINY, TRAIN, VALID, tmp_path / "x", init=ahead / "best", steps=1, pointer_in_object_frame=True)
     with pytest.raises(SystemExit) as exit_info:  # the CLI prints the project error, no traceback
@@ -536,7 +541,7 @@ def test_residual_ee_switches_an_init_model_over_with_its_weights_and_shapes_a_n
     # Zero steps of change: one step at a rate of ~0 keeps the weights, so only the config differs.
     ft = tmp_path / "ft"
     train(replace(TINY, schedule=replace(TINY.schedule, lr_start=1e-12, lr_end=1e-12)), TRAIN, VALID, ft,
-          init=base / "last", steps=1, progress=False, residual_ee=True)  # fmt: skip
+          init=base / "last", steps=1, progress=False, switch={"residual_ee": True})  # fmt: skip
     switched = load_checkpoint(ft / "last").model.eval()
     assert switched.cfg == replace(start.cfg, residual_ee=True)
     for k, v in start.state_dict().items():
@@ -549,7 +554,9 @@ def test_residual_ee_switches_an_init_model_over_with_its_weights_and_shapes_a_n
     assert not torch.allclose(after[:, 25:, :3], before[:, 25:, :3])
     torch.testing.assert_close(after[:, 25:, 3:], before[:, 25:, 3:])
     fresh = tmp_path / "fresh"
-    train(TINY, TRAIN, VALID, fresh, steps=2, progress=False, residual_ee=True, residual_ee_ramp=20)
+    train(TINY, TRAIN, VALID, fresh, steps=2, progress=False, switch={"residual_ee": True, "residual_ee_ramp": 20})
     assert load_checkpoint(fresh / "best").model.cfg.residual_ee_ramp == 20
-    with pytest.raises(ConfigError, match="pass residual_ee"):
-        train(TINY, TRAIN, VALID, tmp_path / "x", steps=1, progress=False, residual_ee_ramp=20)
+    with pytest.raises(ConfigError, match="residual_ee, which is off"):
+        train(TINY, TRAIN, VALID, tmp_path / "x", steps=1, progress=False, switch={"residual_ee_ramp": 20})
+    with pytest.raises(ConfigError, match="cannot switch \\['n_layer'\\]"):  # a field with weights of its own
+        train(TINY, TRAIN, VALID, tmp_path / "x", steps=1, progress=False, switch={"n_layer": 3})

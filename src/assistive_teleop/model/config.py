@@ -20,6 +20,7 @@ _ADDED_LATER: dict[str, Any] = {
     "residual_ee": False,
     "residual_ee_decay": 0.9,
     "residual_ee_ramp": 0,
+    "past_actions": True,
 }
 
 
@@ -83,6 +84,10 @@ class ModelConfig:
     residual_ee: bool = False
     residual_ee_decay: float = 0.9
     residual_ee_ramp: int = 0
+    # Ablation beyond the paper: False reads only the observed steps' states, not their actions (zeros instead).
+    # At rollout the past actions are the model's own earlier forecast, so a model that reads them can carry a
+    # wrong first plan on; without them each forecast starts again from what the simulator shows.
+    past_actions: bool = True
     state_dim: int = spec.STATE_DIM
     action_dim: int = spec.ACTION_DIM
 
@@ -108,6 +113,8 @@ class ModelConfig:
             raise ConfigError(f"ModelConfig.residual_ee_decay must be in [0, 1], got {self.residual_ee_decay}")
         if self.residual_ee_ramp < 0:
             raise ConfigError(f"ModelConfig.residual_ee_ramp must be >= 0 steps (0: none), got {self.residual_ee_ramp}")
+        if self.residual_ee_ramp and not self.residual_ee:
+            raise ConfigError("ModelConfig.residual_ee_ramp scales the change of residual_ee, which is off")
         if self.pointer_in_object_frame and not self.object_pointer:
             raise ConfigError("ModelConfig.pointer_in_object_frame needs object_pointer=True")
 

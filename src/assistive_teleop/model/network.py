@@ -187,7 +187,8 @@ class ForecastTransformer(nn.Module):
             raise ConfigError(f"predict_from must be in [0, {n_steps}), got {predict_from}")
         obs = observed.unsqueeze(-1)  # (B, T, 1)
         s = torch.where(obs, self.normalizer.normalize_state(state), 0.0)  # (B, T, 36) fp32
-        a = torch.where(obs, self.normalizer.normalize_action(action), 0.0)  # (B, T, 8) fp32
+        seen_a = obs if self.cfg.past_actions else torch.zeros_like(obs)  # ModelConfig.past_actions: none read
+        a = torch.where(seen_a, self.normalizer.normalize_action(action), 0.0)  # (B, T, 8) fp32
         s_emb = self.state_emb(s)  # (B, T, C/2)
         a_emb = self.action_emb(a)  # (B, T, C/2)
         n_emb = torch.zeros_like(s_emb)  # (B, T, C/2)

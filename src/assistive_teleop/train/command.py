@@ -84,6 +84,10 @@ class _SharedOptions:
     residual_ee_ramp: int = 0
     """With --residual-ee: scale the change from the carried-on position by min(1, k / R) at k steps ahead, so the
     first steps get finer corrections (ModelConfig.residual_ee_ramp; 0: unscaled)."""
+    past_actions: bool = True
+    """--no-past-actions: read only the observed steps' states, not their actions (an ablation beyond the paper,
+    ModelConfig.past_actions; at rollout the past actions are the model's own earlier forecast). A model that
+    reads them is switched over, with its weights."""
     pointer_lr_scale: float = 1.0
     """Multiply the learning rate of the object pointer's weights by this (a pointer added at fine-tuning starts
     shut and has only the fine-tuning's steps to open; results/cpu/humanoid_grasp/)."""
@@ -283,6 +287,19 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
     return preset
 
 
+def switched_fields(cmd: TrainCommand | FinetuneCommand) -> dict[str, Any]:
+    """The model config fields the command's flags set (``train.loop._SWITCHABLE``); only those asked for, so
+    that a fine-tuned model keeps what it has otherwise."""
+    out: dict[str, Any] = {}
+    if cmd.residual_ee:
+        out |= {"residual_ee": True, "residual_ee_ramp": cmd.residual_ee_ramp}
+    elif cmd.residual_ee_ramp:
+        raise ConfigError("--residual-ee-ramp scales the change of --residual-ee: pass --residual-ee as well")
+    if not cmd.past_actions:
+        out["past_actions"] = False
+    return out
+
+
 def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
     import torch
 
@@ -307,8 +324,7 @@ def _run(cmd: TrainCommand | FinetuneCommand) -> TrainResult:
         budget_clock=cmd.budget_clock, seed=cmd.seed, record=record, condition_on_actor=cmd.condition_on_actor,
         offset_embedding=cmd.offset_embedding, object_pointer=cmd.object_pointer,
         pointer_in_object_frame=cmd.pointer_in_object_frame, pointer_lr_scale=cmd.pointer_lr_scale,
-        keep_every=cmd.keep_every, residual_ee=cmd.residual_ee,
-        residual_ee_ramp=cmd.residual_ee_ramp,
+        keep_every=cmd.keep_every, switch=switched_fields(cmd),
     )  # fmt: skip
     v = result.best_valid
     print(

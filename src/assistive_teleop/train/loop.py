@@ -19,7 +19,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -96,6 +96,11 @@ _GROWABLE = {
     "object_pointer": ("pointer.weight", "pointer.bias"),
     "pointer_in_object_frame": (),
 }
+
+
+# Config fields a loaded model can be switched to without new weights (``train(switch=...)``); they change its
+# forecasts, which fine-tuning then relearns.
+_SWITCHABLE = ("residual_ee", "residual_ee_decay", "residual_ee_ramp", "past_actions")
 
 
 def with_added_parts(model: ForecastTransformer, *fields: str) -> ForecastTransformer:
@@ -259,8 +264,7 @@ def train(
     pointer_in_object_frame: bool = False,
     pointer_lr_scale: float = 1.0,
     keep_every: int = 0,
-    residual_ee: bool = False,
-    residual_ee_ramp: int = 0,
+    switch: Mapping[str, Any] | None = None,
 ) -> TrainResult:
     """Train (or, with ``init``, fine-tune) a forecaster; see the module docstring for what it writes.
 
@@ -274,10 +278,10 @@ def train(
     refused, since turning its offsets would change what it forecasts. ``pointer_lr_scale`` multiplies the
     learning rate of the pointer's weights: a pointer added at fine-tuning starts shut (gate 0) and has only the
     fine-tuning's few hundred steps to open. ``keep_every`` > 0 keeps the weights after every that many steps
-    under ``out/steps/`` (0: none). ``residual_ee`` predicts the end-effector positions as carried on from the
-    last observed step (``ModelConfig.residual_ee``); unlike the parts above it has no weights and is not a
-    no-op: an ``init`` model switched to it forecasts differently until fine-tuning has relearnt its outputs.
-    ``residual_ee_ramp`` is its ``ModelConfig.residual_ee_ramp``.
+    under ``out/steps/`` (0: none). ``switch`` sets config fields that have no weights of their own
+    (``_SWITCHABLE``: what the outputs mean, which inputs are read) on the model; unlike the parts above they are
+    not no-ops: an ``init`` model switched over keeps its weights and forecasts differently until fine-tuning
+    has relearnt them.
     """
     out = Path(out)
     rank, world, device = _distributed()
@@ -291,8 +295,9 @@ def train(
         raise ConfigError(f"pointer_lr_scale must be positive, got {pointer_lr_scale}")
     if keep_every < 0:
         raise ConfigError(f"keep_every must be >= 0 (0: keep no step checkpoints), got {keep_every}")
-    if residual_ee_ramp and not residual_ee:
-        raise ConfigError("residual_ee_ramp scales the residual of residual_ee: pass residual_ee as well")
+    switch = dict(switch or {})
+    if unknown := sorted(set(switch) - set(_SWITCHABLE)):
+        raise ConfigError(f"cannot switch {unknown} on a model: only {list(_SWITCHABLE)} have no weights of their own")
     if budget_clock not in ("wall", "cpu"):
         raise ConfigError(f"budget_clock must be 'wall' or 'cpu', got {budget_clock!r}")
     # "cpu": this process's CPU seconds, so that runs sharing a loaded machine get equal compute.
@@ -315,20 +320,16 @@ def train(
                 "or start from a model without the pointer"
             )
         model = with_added_parts(model, *grow)
-        if residual_ee and (not model.cfg.residual_ee or model.cfg.residual_ee_ramp != residual_ee_ramp):
-            # the same weights; only what the outputs mean changes
-            cfg = replace(model.cfg, residual_ee=True, residual_ee_ramp=residual_ee_ramp)
-            switched = ForecastTransformer(cfg, model.normalizer)
-            switched.load_state_dict(model.state_dict())
+        if any(getattr(model.cfg, k) != v for k, v in switch.items()):
+            switched = ForecastTransformer(replace(model.cfg, **switch), model.normalizer)
+            switched.load_state_dict(model.state_dict())  # the same weights, strictly
             model = switched
         if model.cfg.block_size < preset.window:
             raise ConfigError(
                 f"--init model has block_size {model.cfg.block_size} < the preset's window {preset.window}"
             )
     else:
-        cfg = replace(preset.model, **dict.fromkeys(grow, True))
-        if residual_ee:
-            cfg = replace(cfg, residual_ee=True, residual_ee_ramp=residual_ee_ramp)
+        cfg = replace(preset.model, **dict.fromkeys(grow, True), **switch)
         stats_sampler = WindowSampler(
             train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
             anchor=preset.window_anchor,
