@@ -75,9 +75,9 @@ class ModelConfig:
     # from the last observed step's, carried on at its velocity: future step k is x_last + g(k) (x_last -
     # x_prev) + std * output, with g(k) = sum_{i=1..k} d^i for d = ``residual_ee_decay`` (1: constant velocity;
     # 0: the last position). Otherwise a position is the dataset's mean + std * output, where the std is set
-    # by the far future's spread (about 10 cm), so the 10 steps a rollout executes need outputs exact to a few
-    # hundredths: the plain models forecast those steps no better than carrying on at the last velocity does
-    # (results/cpu/residual_ee/). d = 0.9 fits the demonstrations' first 80 steps best (same README).
+    # by the far future's spread (12-22 cm), so the 10 steps a rollout executes need outputs exact to a few
+    # hundredths: the plain models forecast those steps worse than carrying on at the last velocity does (stack:
+    # 20-22 against 12 mm; results/cpu/residual_ee/). d = 0.9 fits the demonstrations' first 80 steps best.
     # With ``residual_ee_ramp`` R > 0 the change is scaled by min(1, k / R): the first steps after the last
     # observed one, which carrying on already forecasts to about a centimetre, get corrections R times finer
     # for the same output.
