@@ -80,7 +80,8 @@ class _SharedOptions:
     residual_ee: bool = False
     """Forecast the end-effector positions as a change from the last observed step, carried on at its velocity
     (beyond the paper, ModelConfig.residual_ee). A model without it is switched over: it has no new weights,
-    but its forecasts change until fine-tuning has relearnt them."""
+    but its forecasts change until fine-tuning has relearnt them. Measured: a lower error on the executed steps
+    and less success alone (results/cpu/residual_ee/)."""
     residual_ee_ramp: int = 0
     """With --residual-ee: scale the change from the carried-on position by min(1, k / R) at k steps ahead, so the
     first steps get finer corrections (ModelConfig.residual_ee_ramp; 0: unscaled)."""
