@@ -188,9 +188,16 @@ def test_schedule_that_follows_the_budget_anneals_when_the_time_is_up(tmp_path: 
     assert s.lr(10) == pytest.approx(s.lr(10, 0.0), rel=1e-4)  # no budget: the step schedule
     assert Schedule(lr_start=1e-3, lr_end=1e-5, decay_steps=100).lr(10, 0.9) == pytest.approx(9.01e-4)
     preset = replace(TINY, schedule=s, eval_every=1000, checkpoint_every=1000)
-    r = train(
-        preset, TRAIN, VALID, tmp_path / "run", steps=100_000, time_budget_s=3.0, budget_clock="cpu", progress=False
-    )
+    threads = torch.get_num_threads()
+    # One thread, as reproduce trains: on a loaded machine two threads' waiting counts as CPU time too (measured:
+    # 7 steps in the 3 CPU-seconds with 2 threads beside two other jobs, 112 with one).
+    torch.set_num_threads(1)
+    try:
+        r = train(
+            preset, TRAIN, VALID, tmp_path / "run", steps=100_000, time_budget_s=3.0, budget_clock="cpu", progress=False
+        )
+    finally:
+        torch.set_num_threads(threads)
     rec = load_checkpoint(tmp_path / "run" / "last").training
     assert r.stopped_by == "time budget" and r.steps >= 10
     # The last step ran close to the end rate, although the step schedule had barely begun.
