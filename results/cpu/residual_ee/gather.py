@@ -2,7 +2,7 @@
 
     python results/cpu/residual_ee/gather.py WORKDIR [--baseline S26DIR]
 
-WORKDIR holds runs/<tag>/<model>/<task>/selection.json (run.sh: tag "plain" is runs/<model>/<task>) and errs/*.json
+WORKDIR holds runs/<tag>/<model>/<task>/selection.json (run.sh's runs were moved to tag ramp0) and errs/*.json
 (scripts/candidate_errors.py --json). S26DIR: session 26's work directory, for the baselines' selection.json.
 """
 
@@ -25,6 +25,10 @@ def _selection(path: Path) -> dict[str, Any]:
     }
 
 
+def _mm(v: dict[str, float]) -> dict[str, float]:
+    return {"ee_ade_mm": round(1000 * v["ee_ade"], 1), "ee_ade_near_mm": round(1000 * v["ee_ade_near"], 1)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("work", type=Path)
@@ -39,14 +43,12 @@ def main() -> None:
     errs = {}
     for f in sorted((args.work / "errs").glob("*.json")):
         d = json.loads(f.read_text())
+        per_step = {str(c["step"]): _mm(c) for c in d["candidates"]}
         errs[f.stem] = {
             "data": d["data"],
-            "candidates": {str(c["step"]): {"ee_ade_mm": round(1000 * c["ee_ade"], 1),
-                                            "ee_ade_near_mm": round(1000 * c["ee_ade_near"], 1)}
-                           for c in d["candidates"]},
-            "carry_on": {k: {"ee_ade_mm": round(1000 * v["ee_ade"], 1), "ee_ade_near_mm": round(1000 * v["ee_ade_near"], 1)}
-                         for k, v in d.get("carry_on", {}).items()},
-        }  # fmt: skip
+            "candidates": per_step,
+            "carry_on": {k: _mm(v) for k, v in d.get("carry_on", {}).items()},
+        }
     out = Path(__file__).with_name("results.json")
     out.write_text(json.dumps({"runs": runs, "errors": errs}, indent=2) + "\n")
     for name, r in runs.items():
