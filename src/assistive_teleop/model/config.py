@@ -77,7 +77,7 @@ class ModelConfig:
     # 0: the last position). Otherwise a position is the dataset's mean + std * output, where the std is set
     # by the far future's spread (12-22 cm), so the 10 steps a rollout executes need outputs exact to a few
     # hundredths: the plain models forecast those steps worse than carrying on at the last velocity does (stack:
-    # 20-22 against 12 mm; results/cpu/residual_ee/). d = 0.9 fits the demonstrations' first 80 steps best.
+    # 20-22 against 12 mm; results/cpu/residual_ee/). d = 0.9 is untuned.
     # Measured there: with a ramp of 20 it halves that error, and the models then succeed alone far less often.
     # With ``residual_ee_ramp`` R > 0 the change is scaled by min(1, k / R): the first steps after the last
     # observed one, which carrying on already forecasts to about a centimetre, get corrections R times finer
