@@ -43,6 +43,8 @@ def main() -> None:
     errs = {}
     for f in sorted((args.work / "errs").glob("*.json")):
         d = json.loads(f.read_text())
+        if "candidates" not in d:  # scripts/object_gain.py's output
+            continue
         per_step = {str(c["step"]): _mm(c) for c in d["candidates"]}
         errs[f.stem] = {
             "data": d["data"],

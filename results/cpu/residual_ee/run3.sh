@@ -1,5 +1,5 @@
 #!/bin/bash
-# Session 27, round 3: as run.sh, with extra training flags. Usage: run3.sh TAG "FLAGS" MODEL:TASK ...
+# Session 27, rounds 3 and 4 (tags nopa; ptr, ptr_ramp20): as run.sh, with extra training flags. Usage: run3.sh TAG "FLAGS" MODEL:TASK ...
 # (MODEL finetuned: from the shipped pretrained model; scratch: from nothing). Runs go to runs/TAG/MODEL/TASK.
 # Code: a copy of /work/main's src at commit 8a3a0a9 in /work/exp27/src3.
 export PYTHONPATH=/work/exp27/src3
