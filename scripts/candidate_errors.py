@@ -30,10 +30,9 @@ import torch
 from assistive_teleop import spec
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.data.store import EpisodeStore
-from assistive_teleop.model.loss import forecast_offset
 from assistive_teleop.model.network import carry_on
 from assistive_teleop.train.checkpoint import load_checkpoint
-from assistive_teleop.train.loop import _fixed_windows, batch_to_torch, evaluate
+from assistive_teleop.train.loop import _fixed_windows, batch_to_torch, ee_error_sums, evaluate
 from assistive_teleop.train.presets import PRESETS, TINY
 from assistive_teleop.train.select import candidates
 
@@ -82,11 +81,8 @@ def carry_on_errors(episodes: list[Episode], preset_name: str, windows: int, dec
         t = batch_to_torch(b, torch.device("cpu"))
         zero = torch.zeros_like(t["state"])
         pred = carry_on(zero, t["state"], t["observed"], 0, decay, 0, torch.zeros(spec.STATE_DIM))  # (B, T, 36)
-        err = torch.linalg.vector_norm(pred[..., :3] - t["state"][..., :3], dim=-1)  # (B, T)
-        m = t["loss_mask"].float()
-        near = m * (forecast_offset(t["observed"]) < spec.T_EXECUTE)
-        err_sum, n = err_sum + float((err * m).sum()), n + float(m.sum())
-        near_sum, n_near = near_sum + float((err * near).sum()), n_near + float(near.sum())
+        sums = ee_error_sums(pred, t)
+        err_sum, n, near_sum, n_near = err_sum + sums[0], n + sums[1], near_sum + sums[2], n_near + sums[3]
     return {"ee_ade": err_sum / max(n, 1.0), "ee_ade_near": near_sum / max(n_near, 1.0)}
 
 

@@ -100,9 +100,10 @@ _POINTER_WIDTH = 1 + 4 * spec.NUM_SLOTS
 POINTER_OFFSET_SCALE = 0.1  # metres per unit of offset output
 
 
-def _last_observed(state: torch.Tensor, observed: torch.Tensor) -> torch.Tensor:
-    """(B, 36) fp32: each row's state at its last observed step (``observed`` is a prefix)."""
-    last = (observed.sum(1) - 1).clamp(min=0)  # (B,)
+def _last_observed(state: torch.Tensor, observed: torch.Tensor, back: int = 0) -> torch.Tensor:
+    """(B, D) fp32: each row's ``state`` (B, T, D) at its last observed step, or ``back`` steps before it (clamped
+    to the first step; ``observed`` is a prefix)."""
+    last = (observed.sum(1) - 1 - back).clamp(min=0)  # (B,)
     return state[torch.arange(state.shape[0], device=state.device), last].float()
 
 
@@ -242,12 +243,10 @@ def carry_on(
     min(1, k / ramp) (1 at ramp 0). Only observed steps of ``x`` are read; the past's outputs are left as they
     are.
     """
-    B, T = x.shape[0], x.shape[1]
-    rows = torch.arange(B, device=x.device)
     n_past = observed.sum(1)  # (B,) T_p
-    last = x[rows, (n_past - 1).clamp(min=0), :3].float()  # (B, 3)
-    prev = x[rows, (n_past - 2).clamp(min=0), :3].float()  # (B, 3); = last when T_p = 1, so v = 0
-    k = (torch.arange(predict_from, T, device=x.device)[None] - (n_past[:, None] - 1)).float()  # (B, T')
+    last = _last_observed(x, observed)[:, :3]  # (B, 3)
+    prev = _last_observed(x, observed, back=1)[:, :3]  # (B, 3); = last when T_p = 1, so v = 0
+    k = (torch.arange(predict_from, x.shape[1], device=x.device)[None] - (n_past[:, None] - 1)).float()  # (B, T')
     gain = k if decay == 1.0 else decay * (1.0 - decay ** k.clamp(min=0.0)) / (1.0 - decay)  # (B, T')
     carried = last[:, None] + gain[..., None] * (last - prev)[:, None]  # (B, T', 3)
     scale = (k / ramp).clamp(max=1.0)[..., None] if ramp > 0 else 1.0  # (B, T', 1)

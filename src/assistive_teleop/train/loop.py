@@ -142,6 +142,15 @@ def _loss(
 
 
 @torch.no_grad()
+def ee_error_sums(pred_state: torch.Tensor, t: dict[str, torch.Tensor]) -> tuple[float, float, float, float]:
+    """Summed end-effector position error (metres) of ``pred_state`` (B, T, 36) against batch ``t`` over its
+    masked real steps, their count, and the same over each window's first ``spec.T_EXECUTE`` forecast steps."""
+    err = torch.linalg.vector_norm(pred_state[..., :3] - t["state"][..., :3], dim=-1)  # (B, T)
+    m = t["loss_mask"].float()  # (B, T)
+    near = m * (forecast_offset(t["observed"]) < spec.T_EXECUTE)  # (B, T): the first T_e forecast steps
+    return float((err * m).sum()), float(m.sum()), float((err * near).sum()), float(near.sum())
+
+
 def evaluate(
     model: ForecastTransformer, batches: Sequence[WindowBatch], preset: TrainPreset, bf16: bool = False
 ) -> dict[str, float]:
@@ -159,15 +168,14 @@ def evaluate(
         loss, terms, pred_s = _loss(model, t, preset, bf16, training=False)
         m = t["loss_mask"]
         k = float(m.sum())
-        err = torch.linalg.vector_norm(pred_s[..., :3] - t["state"][..., :3], dim=-1)  # (B, T)
         vals = {"loss": float(loss), **{k_: float(v) for k_, v in terms.items()}}
         for key, v in vals.items():
             total[key] = total.get(key, 0.0) + v * k
-        total["ee_ade"] = total.get("ee_ade", 0.0) + float((err * m).sum())
+        err_sum, _, near_sum, near_n = ee_error_sums(pred_s, t)
+        total["ee_ade"] = total.get("ee_ade", 0.0) + err_sum
         n_steps += k
-        near = m * (forecast_offset(t["observed"]) < spec.T_EXECUTE)  # (B, T): the first T_e forecast steps
-        near_err += float((err * near).sum())
-        n_near += float(near.sum())
+        near_err += near_sum
+        n_near += near_n
     model.train(was_training)
     return {k: v / max(n_steps, 1.0) for k, v in total.items()} | {"ee_ade_near": near_err / max(n_near, 1.0)}
 
