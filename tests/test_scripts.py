@@ -242,3 +242,64 @@ def test_candidate_errors_measures_every_candidate_as_validation_does_and_ranks_
                     near_errs.append(errs[-1])
     np.testing.assert_allclose([still["ee_ade"], moving["ee_ade"]], np.mean(errs, axis=0), rtol=1e-4)
     np.testing.assert_allclose([still["ee_ade_near"], moving["ee_ade_near"]], np.mean(near_errs, axis=0), rtol=1e-4)
+
+
+def test_forecast_points_compares_each_forecasts_executed_steps_with_the_demos_own(
+    tiny_checkpoint: Path, stack_demos: list
+) -> None:
+    from assistive_teleop.forecast import Forecaster, History
+    from assistive_teleop.forecast.forecaster import Forecast
+
+    fp = _script("forecast_points")
+    demo = stack_demos[0]
+
+    class Replay:  # forecasts the demonstration's own future from step len(history) on, `late` steps behind
+        def __init__(self, late: int) -> None:
+            self.late = late
+
+        def new_history(self) -> History:
+            return History()
+
+        def forecast(self, history: History) -> Forecast:
+            c = len(history) - self.late
+            s, a = demo.state_vec[c : c + 24].copy(), demo.action_vec[c : c + 24].copy()
+            a[:, spec.ACTION_GRIPPER] = a[:, spec.ACTION_GRIPPER] > 0.5
+            return Forecast(s, a, s[:, 7], a[:, 7], len(history), len(history), 0.0)
+
+    exact = fp.point_errors(Replay(0), [demo], [1, 11, 115])
+    assert exact[115]["action_mm"] == []  # 115 + T_e is past the demo's 120 steps
+    assert exact[1] == exact[11] == {"action_mm": [0.0], "state_mm": [0.0], "command": [0.0]}
+    late = fp.point_errors(Replay(1), [demo], [11])[11]
+    want = 1000 * np.linalg.norm(demo.action_vec[10:20, :3] - demo.action_vec[11:21, :3], axis=1).mean()
+    np.testing.assert_allclose(late["action_mm"], [want])
+    assert want > 1.0
+    # The real forecaster, by hand at one point: the history is the demo's first c steps.
+    forecaster = Forecaster.load(tiny_checkpoint, fast=False)
+    got = fp.point_errors(forecaster, stack_demos[:2], [21])[21]
+    history = forecaster.new_history()
+    history.extend(stack_demos[1].state_vec[:21], stack_demos[1].action_vec[:21])
+    f = forecaster.forecast(history)
+    hand = 1000 * np.linalg.norm(f.actions[:10, :3] - stack_demos[1].action_vec[21:31, :3], axis=1).mean()
+    np.testing.assert_allclose(got["action_mm"][1], hand, rtol=1e-6)
+    rows = fp.summary({21: got, 5: {"action_mm": [], "state_mm": [], "command": []}})
+    assert [r["point"] for r in rows] == [21] and rows[0]["episodes"] == 2
+    assert rows[0]["action_mm"] == np.mean(got["action_mm"])
+    # Closed loop on the demo's own scene: no drift before the first forecast; later, the rollout's own steps.
+    from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
+    from assistive_teleop.sim import make_task
+
+    loop = fp.closed_loop_errors(forecaster, [demo], [1, 11, 115])
+    assert loop[115]["drift_mm"] == [] and loop[1]["drift_mm"][0] < 1e-6
+    steps: list[tuple[np.ndarray, np.ndarray]] = []
+    run_autonomous(
+        make_task("stack", seed=demo.seed),
+        ForecastController(forecaster),
+        demo.seed,
+        max_steps=21,
+        on_step=lambda s, a, m: steps.append((s.copy(), a.copy())),
+    )
+    s, a = (np.array(x) for x in zip(*steps, strict=True))
+    np.testing.assert_allclose(loop[11]["drift_mm"], [1000 * np.linalg.norm(s[10, :3] - demo.state_vec[10, :3])])
+    hand = 1000 * np.linalg.norm(a[11:21, :3] - demo.action_vec[11:21, :3], axis=1).mean()
+    np.testing.assert_allclose(loop[11]["action_mm"], [hand], rtol=1e-6)
+    assert loop[11]["drift_mm"][0] > 0.1  # the tiny model's own steps are not the expert's
