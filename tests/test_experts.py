@@ -8,6 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from assistive_teleop import spec
+from assistive_teleop.data.episode import crop_before_takeover
+from assistive_teleop.data.windows import StepWeights, step_weights
 from assistive_teleop.errors import ConfigError
 from assistive_teleop.experts import ScriptedExpert, run_expert_episode
 from assistive_teleop.experts.nut_round import NutRoundExpert
@@ -125,6 +128,16 @@ def test_slips_push_the_hand_off_its_path_and_the_expert_corrects_and_succeeds()
         path, cmds = plain.action_vec[:, :3], slipped.action_vec[:, :3]
         off_path = np.min(np.linalg.norm(cmds[:, None, :] - path[None, :, :], axis=-1), axis=1)
         assert 0.015 < float(off_path.max()) < 0.06
+        # The slips' steps are recorded as the robot's (not to learn from) and only they: the plain episode has
+        # none, they are a small part of the episode, and during them the command is further off the plain path
+        # than elsewhere.
+        assert np.all(plain.action_mode == spec.ActionMode.DEMO)
+        slip = slipped.action_mode == spec.ActionMode.ROBOT
+        assert 0 < slip.sum() < 0.25 * len(slip)
+        assert np.median(off_path[slip]) > np.median(off_path[~slip])
+        weights = step_weights(slipped.action_mode, StepWeights(robot=0.0))
+        assert np.array_equal(weights == 0.0, slip)  # no human steps: nothing else is zeroed
+        assert crop_before_takeover(slipped, 0) is slipped  # still a demonstration
         with pytest.raises(ConfigError, match="slips must be >= 0"):
             PickPlaceExpert(rng=23, slips=-0.01)
     finally:

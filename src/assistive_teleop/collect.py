@@ -51,7 +51,9 @@ class CollectConfig:
     """Show a progress bar."""
     slips: float = 0.0
     """m; the expert's hand slips off its path now and then during approach and carry and the expert corrects
-    (DART-style recovery data); 0 for none. Expert demonstrations only, not the operator of assisted ones."""
+    (DART-style recovery data); 0 for none. The slips' steps are stored with action_mode 0 (robot), so that
+    ``finetune --robot-weight 0 --stop-at-ignored`` learns the corrections and not the slips. Expert demonstrations
+    only, not the operator of assisted ones."""
     assist_checkpoint: Path | None = None
     """Collect *assisted* episodes instead: this forecaster drives and the simulated operator intervenes (per-step
     action_mode 0 robot / 1 human), as a person would in the app; for measuring continual learning."""

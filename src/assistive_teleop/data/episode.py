@@ -96,7 +96,8 @@ def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     robot's steps before it, on which the model's gripper forecasts were confidently wrong, and the correction
     is learned as a demonstration starting there (stack, from 0.70: 0.89 against 0.00-0.02 with 60 steps;
     results/cpu/continual_v14/). Episodes without a take-over, which hold only the robot's own timing, are
-    dropped. Demonstrations (no robot or human steps) are returned unchanged.
+    dropped. Demonstrations (any step ``ActionMode.DEMO``, with or without the robot-mode steps of an expert's
+    slips) are returned unchanged.
 
     The cut keeps the travel the end effector had covered before step k (``attrs["travel_start"]``, metres,
     read by ``data.windows``): its position tokens stay those of the full episode. Counted from the cut
@@ -106,7 +107,7 @@ def crop_before_takeover(ep: Episode, context: int) -> Episode | None:
     if context < 0:
         raise DatasetError(f"takeover context must be >= 0 steps, got {context}")
     mode = np.asarray(ep.action_mode)
-    if np.all(mode == spec.ActionMode.DEMO):
+    if np.any(mode == spec.ActionMode.DEMO):  # a demonstration (with or without slips of the expert's hand)
         return ep
     human = np.flatnonzero(mode == spec.ActionMode.HUMAN)
     if len(human) == 0:

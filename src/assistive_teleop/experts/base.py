@@ -113,7 +113,9 @@ class ScriptedExpert(ABC):
         commanded hand off its path over ``SLIP_S``, about ``SLIP_RATE`` times per second of approach or carry
         (segments with a ``curve``), and the expert then corrects from wherever the hand is: DART-style
         recovery data (Laskey et al. 2017) for a model that must react, not replay. Slips have their own
-        generator, so an expert without them draws exactly what it drew before they existed."""
+        generator, so an expert without them draws exactly what it drew before they existed. ``slipping`` says
+        whether the last ``act`` pushed the hand off its path (``run_expert_episode`` records those steps as
+        ``ActionMode.ROBOT``: behaviour not to learn, whose correction is)."""
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self.style = style if style is not None else ExpertStyle.draw(self.rng)
         if slips < 0:
@@ -122,6 +124,7 @@ class ScriptedExpert(ABC):
         self._slip_rng = np.random.default_rng(self.rng.integers(1 << 31)) if slips > 0 else None
         self._slip_left = 0
         self._slip_velocity = np.zeros(3)
+        self.slipping = False
         self.segments: list[Segment] = []
         self._p = _Progress()
         self._cmd: FloatArray | None = None
@@ -213,6 +216,7 @@ class ScriptedExpert(ABC):
         assert self._cmd is not None
         if self.done:
             return spec.pack_action(self._cmd, self.segments[-1].gripper if self.segments else OPEN)
+        self.slipping = False
         seg = self.segments[self._p.index]
         p = self._p
         p.elapsed += DT
@@ -265,6 +269,7 @@ class ScriptedExpert(ABC):
         if self._slip_left > 0 and seg.curve > 0:  # a slip ends with its segment: never near contact
             self._cmd[:3] += self._slip_velocity
             self._slip_left -= 1
+            self.slipping = True
         else:
             self._slip_left = 0
 

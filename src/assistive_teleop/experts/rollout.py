@@ -66,14 +66,20 @@ def run_expert_episode(
     max_steps: int | None = None,
     settle_steps: int = 10,
 ) -> Episode:
-    """Reset ``task`` to ``seed``, let ``expert`` drive until success (+ ``settle_steps``) or the horizon."""
+    """Reset ``task`` to ``seed``, let ``expert`` drive until success (+ ``settle_steps``) or the horizon.
+
+    Every step is ``ActionMode.DEMO`` except those where the expert's hand slipped off its path
+    (``ScriptedExpert(slips=...)``), which are ``ActionMode.ROBOT``, the mode of steps not to learn from:
+    ``train --robot-weight 0 --stop-at-ignored`` then learns the corrections after the slips, not the slips.
+    """
     task.reset(seed)
     expert.reset(task)
     rec = EpisodeRecorder(task)
     horizon = max_steps if max_steps is not None else task.horizon
     clock = SuccessClock(settle_steps)
     while len(rec) < horizon:
-        rec.step(expert.act(task), spec.ActionMode.DEMO)
+        action = expert.act(task)  # a slip of the hand (``ScriptedExpert.slipping``) is not the expert's intent
+        rec.step(action, spec.ActionMode.ROBOT if expert.slipping else spec.ActionMode.DEMO)
         if clock.tick(task.success(), len(rec)):
             break
     success = task.success()
