@@ -214,9 +214,9 @@ class ScriptedExpert(ABC):
         if self._cmd is None:
             self.reset(task)
         assert self._cmd is not None
+        self.slipping = False
         if self.done:
             return spec.pack_action(self._cmd, self.segments[-1].gripper if self.segments else OPEN)
-        self.slipping = False
         seg = self.segments[self._p.index]
         p = self._p
         p.elapsed += DT
