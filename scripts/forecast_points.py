@@ -41,6 +41,7 @@ from assistive_teleop.data.store import EpisodeStore
 from assistive_teleop.forecast import Forecaster
 from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
 from assistive_teleop.sim import make_task
+from assistive_teleop.sim.base import Task
 
 POINTS = (1, 11, 21, 31, 51, 81, 121)
 
@@ -77,23 +78,25 @@ def closed_loop_errors(
     """Per point c: the per-episode ``drift_mm`` and ``action_mm`` of a rollout on the episode's own scene."""
     out: dict[int, dict[str, list[float]]] = {c: {"drift_mm": [], "action_mm": []} for c in points}
     controller = ForecastController(forecaster, t_execute=t_execute)
-    for ep in episodes:
-        states: list[np.ndarray] = []
-        actions: list[np.ndarray] = []
-
-        def record(s: np.ndarray, a: np.ndarray, mode: int, states=states, actions=actions) -> None:  # type: ignore[no-untyped-def]
-            states.append(s.copy())
-            actions.append(a.copy())
-
-        steps = min(len(ep), max(points) + t_execute)
-        run_autonomous(make_task(ep.task, seed=ep.seed), controller, ep.seed, max_steps=steps, on_step=record)
-        got_s, got_a = np.array(states), np.array(actions)
-        for c in points:
-            if c < 1 or c + t_execute > min(len(ep), len(got_a)):  # the demo is over, or the rollout solved it
-                continue
-            done = slice(c, c + t_execute)
-            out[c]["drift_mm"].append(1000 * float(np.linalg.norm(got_s[c - 1, :3] - ep.state_vec[c - 1, :3])))
-            out[c]["action_mm"].append(_mean_mm(got_a[done, :3], ep.action_vec[done, :3]))
+    tasks: dict[str, Task] = {}  # one simulator per task, reset to each episode's seed
+    try:
+        for ep in episodes:
+            if ep.task not in tasks:
+                tasks[ep.task] = make_task(ep.task, seed=ep.seed)
+            steps: list[tuple[np.ndarray, np.ndarray]] = []
+            n = min(len(ep), max(points) + t_execute)
+            record = lambda s, a, m, steps=steps: steps.append((s.copy(), a.copy()))  # noqa: E731
+            run_autonomous(tasks[ep.task], controller, ep.seed, max_steps=n, on_step=record)
+            got_s, got_a = (np.array(x) for x in zip(*steps, strict=True))
+            for c in points:
+                if c < 1 or c + t_execute > min(len(ep), len(got_a)):  # the demo is over, or the rollout solved it
+                    continue
+                done = slice(c, c + t_execute)
+                out[c]["drift_mm"].append(1000 * float(np.linalg.norm(got_s[c - 1, :3] - ep.state_vec[c - 1, :3])))
+                out[c]["action_mm"].append(_mean_mm(got_a[done, :3], ep.action_vec[done, :3]))
+    finally:
+        for task in tasks.values():
+            task.close()
     return out
 
 

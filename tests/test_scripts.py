@@ -291,13 +291,17 @@ def test_forecast_points_compares_each_forecasts_executed_steps_with_the_demos_o
     loop = fp.closed_loop_errors(forecaster, [demo], [1, 11, 115])
     assert loop[115]["drift_mm"] == [] and loop[1]["drift_mm"][0] < 1e-6
     steps: list[tuple[np.ndarray, np.ndarray]] = []
-    run_autonomous(
-        make_task("stack", seed=demo.seed),
-        ForecastController(forecaster),
-        demo.seed,
-        max_steps=21,
-        on_step=lambda s, a, m: steps.append((s.copy(), a.copy())),
-    )
+    task = make_task("stack", seed=demo.seed)
+    try:
+        run_autonomous(
+            task,
+            ForecastController(forecaster),
+            demo.seed,
+            max_steps=21,
+            on_step=lambda s, a, m: steps.append((s.copy(), a.copy())),
+        )
+    finally:
+        task.close()
     s, a = (np.array(x) for x in zip(*steps, strict=True))
     np.testing.assert_allclose(loop[11]["drift_mm"], [1000 * np.linalg.norm(s[10, :3] - demo.state_vec[10, :3])])
     hand = 1000 * np.linalg.norm(a[11:21, :3] - demo.action_vec[11:21, :3], axis=1).mean()
