@@ -87,6 +87,59 @@ def test_padded_start_waits_at_the_first_state_and_shifts_the_clock() -> None:
         WindowSampler([ep], 80, (1, 60), RES, NTOK, pad_start=-1)
 
 
+def _object_positions_in_world(state: np.ndarray, ep: Episode) -> np.ndarray:
+    """(T, J, 3) world positions of the present object slots of world-frame states (T, 36)."""
+    rel = state[:, spec.STATE_OBJECTS].reshape(len(state), spec.NUM_SLOTS, spec.POSE_DIM)[..., :3]
+    quat = np.repeat(state[:, None, 3:7], spec.NUM_SLOTS, axis=1)
+    return (state[:, None, :3] + geometry.quat_rotate(quat, rel))[:, ep.object_mask[0]]
+
+
+def test_drifted_past_moves_the_hand_and_its_targets_off_the_path_and_leaves_the_objects_and_the_future() -> None:
+    ep = synthetic_episode(3)
+    sampler = WindowSampler([ep], 80, (1, 60), RES, NTOK, drift_past=0.05, drift_ramp=10)
+    first = np.array([0]), np.array([20]), np.array([30])  # episode 0, window at step 20, T_p = 30
+    plain = sampler.make(*first)
+    delta = np.array([[0.03, 0.0, -0.01]])
+    b = sampler.make(*first, drift=delta, ramp=np.array([5]))
+    s0, a0 = from_window_frame(plain.state[0], plain.action[0], plain.reference[0])
+    s1, a1 = from_window_frame(b.state[0], b.action[0], b.reference[0])
+    # The last 5 observed steps drift by 1/5 .. 5/5 of delta; the steps before and the whole future do not.
+    share = np.zeros(80)
+    share[25:30] = np.arange(1, 6) / 5
+    for x1, x0 in ((s1, s0), (a1, a0)):
+        np.testing.assert_allclose(x1[:, :3] - x0[:, :3], share[:, None] * delta, atol=1e-6)
+        np.testing.assert_allclose(x1[:, 3:7], x0[:, 3:7], atol=1e-6)
+    np.testing.assert_allclose(b.reference[0, :3], ep.state_vec[49, :3] + delta[0], atol=1e-9)  # the EE at T_p - 1
+    # The objects stayed where they were: seen from the drifted hand, they are at the same world positions.
+    np.testing.assert_allclose(_object_positions_in_world(s1, ep), _object_positions_in_world(s0, ep), atol=1e-5)
+    assert np.abs(b.state[0, 25:30, spec.STATE_OBJECTS] - plain.state[0, 25:30, spec.STATE_OBJECTS]).max() > 0.01
+    np.testing.assert_array_equal(b.tokens, plain.tokens)
+    np.testing.assert_array_equal(b.state[0, :, spec.object_slice(3)], 0.0)  # empty slots stay empty
+
+
+def test_drift_is_drawn_for_half_the_windows_up_to_its_length_and_never_while_the_gripper_is_closed() -> None:
+    ep = synthetic_episode(3)
+    sampler = WindowSampler([ep], 80, (1, 60), RES, NTOK, drift_past=0.05, drift_ramp=10)
+    rng = np.random.default_rng(0)
+    n = 4000
+    c = rng.integers(1, len(ep), size=n)  # first predicted step
+    past = np.minimum(c, rng.integers(1, 61, size=n))
+    drift, ramp = sampler._draw_drift(np.zeros(n, np.int64), c, past, rng)
+    length = np.linalg.norm(drift, axis=1)
+    assert length.max() <= 0.05 and np.all((ramp >= 1) & (ramp <= np.minimum(10, past)))
+    closed = np.array([np.any(ep.action_vec[max(ci - r, 0) : ci, 7] >= 0.5) for ci, r in zip(c, ramp, strict=True)])
+    assert closed.any() and not np.any(length[closed] > 0)
+    assert 0.4 < np.mean(length[~closed] > 0) < 0.6
+    # Sampled windows' pasts are drifted (their observed states are not the demonstration's); futures never.
+    drawn = sampler.sample(64, np.random.default_rng(1))
+    again = sampler.make(np.zeros(64, np.int64), drawn.start, drawn.past_len)
+    moved = np.abs(from_window_frame(drawn.state, drawn.action, drawn.reference)[0][..., :3]
+                   - from_window_frame(again.state, again.action, again.reference)[0][..., :3]) > 1e-6  # fmt: skip
+    assert moved[drawn.observed].any() and not moved[drawn.valid & ~drawn.observed].any()
+    with pytest.raises(ConfigError, match="drift_past"):
+        WindowSampler([ep], 80, (1, 60), RES, NTOK, drift_past=-0.01)
+
+
 def test_tokens_count_travel_from_the_episode_start() -> None:
     ep = synthetic_episode(2)
     sampler = WindowSampler([ep], 50, (5, 40), RES, NTOK)

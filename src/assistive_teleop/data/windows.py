@@ -214,6 +214,16 @@ class WindowSampler:
             demonstrations then no longer tell the model *when* things happen: a model that has learned to
             close the gripper at the step the demonstrations usually did (results/cpu/clock_stack/) cannot
             read that step off the window index any more. Validation windows are never padded.
+        drift_past: metres; half of the sampled windows (beyond the paper, after ChauffeurNet's perturbed
+            histories, Bansal et al. 2018) see a past whose end effector drifted off the demonstration: over
+            its last 1 .. ``drift_ramp`` observed steps the hand and its commanded targets move linearly away,
+            to a random offset of up to this length at step T_p - 1 (any direction), and the objects, which
+            stayed where they were, are seen from there. The future is left as the demonstration went on, so
+            the model learns to come back to it, where a rollout's own drifted history otherwise shows it a
+            past the demonstrations never had (results/cpu/closed_loop_drift/). Only a past whose drifted
+            steps all command the gripper open is drifted, so that no held object is seen as left behind.
+            The position tokens keep the demonstration's travel. Validation windows are never drifted; 0: off.
+        drift_ramp: the most steps over which ``drift_past`` builds up (drawn per window, capped at T_p).
     """
 
     def __init__(
@@ -226,12 +236,17 @@ class WindowSampler:
         weights: StepWeights | None = StepWeights(),
         anchor: Literal["start", "forecast"] = "start",
         pad_start: int = 0,
+        drift_past: float = 0.0,
+        drift_ramp: int = 10,
     ) -> None:
         if anchor not in ("start", "forecast"):
             raise ConfigError(f"anchor must be 'start' or 'forecast', got {anchor!r}")
         if pad_start < 0:
             raise ConfigError(f"pad_start must be >= 0, got {pad_start}")
+        if not (np.isfinite(drift_past) and drift_past >= 0) or drift_ramp < 1:
+            raise ConfigError(f"drift_past must be >= 0 m and drift_ramp >= 1 step, got {drift_past}, {drift_ramp}")
         self.anchor, self.pad_start = anchor, pad_start
+        self.drift_past, self.drift_ramp = float(drift_past), int(drift_ramp)
         lo, hi = past_range
         if window < 2:
             raise ConfigError(f"window (T_s) must be at least 2 steps, got {window}")
@@ -281,13 +296,32 @@ class WindowSampler:
         if self.anchor == "forecast":
             c = rng.integers(1, L)  # (B,) first predicted step: 1 .. L - 1
             past = np.minimum(c, rng.integers(self.past_range[0], self.past_range[1] + 1, size=batch_size))  # (B,)
-            return self.make(ep, c - past, past, pad)
-        start = rng.integers(0, np.maximum(L - self.window, 0) + 1)  # (B,)
-        n_real = np.minimum(self.window, L - start)  # (B,)
-        hi = np.minimum(self.past_range[1], n_real - 1)
-        lo = np.minimum(self.past_range[0], hi)
-        past = rng.integers(lo, hi + 1)  # (B,)
-        return self.make(ep, start, past, pad)
+            start = c - past
+        else:
+            start = rng.integers(0, np.maximum(L - self.window, 0) + 1)  # (B,)
+            n_real = np.minimum(self.window, L - start)  # (B,)
+            hi = np.minimum(self.past_range[1], n_real - 1)
+            lo = np.minimum(self.past_range[0], hi)
+            past = rng.integers(lo, hi + 1)  # (B,)
+        drift, ramp = self._draw_drift(ep, start - pad + past, past, rng) if self.drift_past > 0 else (None, None)
+        return self.make(ep, start, past, pad, drift, ramp)
+
+    def _draw_drift(
+        self, ep: NDArray[np.int64], c: NDArray[np.int64], past: NDArray[np.int64], rng: np.random.Generator
+    ) -> tuple[F64, NDArray[np.int64]]:
+        """Per window, the world-frame drift (B, 3) at step T_p - 1 and its ramp (B,) (``drift_past``): zero for
+        half of them and for those whose drifted steps (episode steps c - ramp .. c - 1) do not all command
+        the gripper open."""
+        B = len(ep)
+        ramp = np.minimum(rng.integers(1, self.drift_ramp + 1, size=B), past)  # (B,)
+        direction = rng.normal(size=(B, 3))
+        direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-12)
+        length = rng.uniform(0.0, self.drift_past, size=B) * (rng.random(B) < 0.5)  # (B,)
+        k = np.arange(self.drift_ramp)[None, :]  # (1, R)
+        step = np.clip(c[:, None] - 1 - k, 0, self.lengths[ep][:, None] - 1)  # (B, R) the ramp's steps, backwards
+        closing = self._action[self.offsets[ep][:, None] + step, spec.ACTION_GRIPPER.start] >= 0.5  # (B, R)
+        held = (closing & (k < ramp[:, None])).any(1)  # (B,)
+        return direction * np.where(held, 0.0, length)[:, None], ramp
 
     def make(
         self,
@@ -295,9 +329,12 @@ class WindowSampler:
         start: NDArray[np.int64],
         past: NDArray[np.int64],
         pad: NDArray[np.int64] | None = None,
+        drift: NDArray[np.floating] | None = None,
+        ramp: NDArray[np.int64] | None = None,
     ) -> WindowBatch:
         """The windows of episodes ``ep`` starting at ``start`` with T_p = ``past`` (all (B,)); ``pad``: steps
-        of waiting put before each episode's first step (``pad_start``), counted in ``start``."""
+        of waiting put before each episode's first step (``pad_start``), counted in ``start``; ``drift`` (B, 3)
+        and ``ramp`` (B,): each past's drift at step T_p - 1 and the steps it builds up over (``drift_past``)."""
         T = self.window
         pad = np.zeros_like(ep) if pad is None else pad
         L = self.lengths[ep][:, None]  # (B, 1)
@@ -305,8 +342,6 @@ class WindowSampler:
         step = start[:, None] + t - pad[:, None]  # (B, T) episode step; negative while waiting
         valid = step < L  # (B, T)
         idx = self.offsets[ep][:, None] + np.clip(step, 0, L - 1)  # (B, T) clamped gather
-        ref_step = np.maximum(start + past - 1 - pad, 0)  # (B,)
-        ref = self._state[self.offsets[ep] + ref_step, spec.STATE_EE_POSE]  # (B, 7)
         states, actions = self._state[idx], self._action[idx]  # (B, T, 36), (B, T, 8)
         waiting = step < 0  # (B, T)
         if waiting.any():  # hold: the target is the first pose (the gripper command stays the first step's)
@@ -314,6 +349,9 @@ class WindowSampler:
             actions[..., spec.ACTION_POSE] = np.where(
                 waiting[..., None], states[..., spec.STATE_EE_POSE], actions[..., spec.ACTION_POSE]
             )
+        if drift is not None and ramp is not None:
+            states, actions = _drifted_past(states, actions, self._objmask[idx], past, drift, ramp)
+        ref = states[np.arange(len(ep)), past - 1, spec.STATE_EE_POSE]  # (B, 7) the EE at T_p - 1
         state, action = to_window_frame(states, actions, ref)  # (B, T, 36), (B, T, 8)
         state[~valid] = 0.0
         action[~valid] = 0.0
@@ -339,6 +377,30 @@ class WindowSampler:
             action_factor=self._action_factor[idx],
             actor=np.where(valid, self._actor[idx], 1),
         )
+
+
+def _drifted_past(
+    states: F64,
+    actions: F64,
+    object_mask: NDArray[np.bool_],
+    past: NDArray[np.int64],
+    drift: NDArray[np.floating],
+    ramp: NDArray[np.int64],
+) -> tuple[F64, F64]:
+    """World-frame windows (B, T, 36), (B, T, 8) whose hand and targets drift linearly over each past's last
+    ``ramp`` steps to ``drift`` (B, 3) at step T_p - 1; the objects stay put, so their poses in the end-effector
+    frame move the other way. The future is unchanged."""
+    t = np.arange(states.shape[1])[None, :]  # (1, T)
+    share = np.clip((t - (past - ramp)[:, None] + 1) / ramp[:, None], 0.0, 1.0) * (t < past[:, None])  # (B, T)
+    shift = share[..., None] * np.asarray(drift, dtype=np.float64)[:, None, :]  # (B, T, 3)
+    states, actions = states.copy(), actions.copy()
+    states[..., 0:3] += shift
+    actions[..., 0:3] += shift
+    seen = geometry.quat_rotate(geometry.quat_conjugate(states[..., 3:7]), shift)  # (B, T, 3) in the EE frame
+    for j in range(spec.NUM_SLOTS):
+        pos = spec.object_slice(j).start
+        states[..., pos : pos + 3] -= seen * object_mask[..., j : j + 1]
+    return states, actions
 
 
 def window_statistics(sampler: WindowSampler, num_windows: int = 512, seed: int = 0) -> dict[str, F64]:

@@ -100,6 +100,13 @@ class _SharedOptions:
     pad_start: int = 0
     """Let each training window's episode first wait a random 0 .. N steps at its first state, so that the
     demonstrations do not teach *when* to act (results/cpu/clock_stack/; 0: off)."""
+    drift_past: float = 0.0
+    """Metres (beyond the paper): half of the training windows see a past whose hand drifted up to this far off
+    the demonstration over its last steps, while the future goes on as the demonstration did, so the model
+    learns to come back from a drifted history, as its own rollouts give it (data.windows.WindowSampler;
+    results/cpu/closed_loop_drift/; 0: off)."""
+    drift_ramp: int = 10
+    """With --drift-past: the most observed steps over which the drift builds up."""
     rollout_past: int | None = None
     """T_p the checkpoint asks for at rollout (default: the preset's); with --window-anchor forecast and
     --past-range P P, training windows are then exactly the rollout's."""
@@ -266,6 +273,7 @@ def preset_for(cmd: TrainCommand | FinetuneCommand) -> TrainPreset:
         max_intervention_s=cmd.max_intervention_s,
     )
     preset = dataclasses.replace(preset, step_weights=weights, window_anchor=cmd.window_anchor, pad_start=cmd.pad_start)
+    preset = dataclasses.replace(preset, drift_past=cmd.drift_past, drift_ramp=cmd.drift_ramp)
     if cmd.past_range is not None:
         preset = dataclasses.replace(preset, past_range=(cmd.past_range[0], cmd.past_range[1]))
     if isinstance(cmd, TrainCommand):

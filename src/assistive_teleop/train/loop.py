@@ -347,7 +347,7 @@ def train(
     model.to(device).train()
     sampler = WindowSampler(
         train_eps, preset.window, preset.past_range, cfg.position_resolution, cfg.num_position_tokens,
-        preset.step_weights, preset.window_anchor, preset.pad_start,
+        preset.step_weights, preset.window_anchor, preset.pad_start, preset.drift_past, preset.drift_ramp,
     )  # fmt: skip
     valid_batches = _fixed_windows(valid_eps, preset, preset.eval_windows, seed=12345)
     groups = _param_groups(model, pointer_lr_scale)

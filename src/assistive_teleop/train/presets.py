@@ -79,6 +79,10 @@ class TrainPreset:
     window_anchor: Literal["start", "forecast"] = "start"
     # Steps of waiting drawn in 0 .. pad_start before each training window's episode (WindowSampler).
     pad_start: int = 0
+    # Metres of drift put into half of the training windows' pasts, built up over 1 .. drift_ramp steps
+    # (WindowSampler; 0: off).
+    drift_past: float = 0.0
+    drift_ramp: int = 10
 
     def __post_init__(self) -> None:
         metrics = ("ee_ade", "ee_ade_near", "loss", "ee", "target", "objects", "gripper", "cmd")
