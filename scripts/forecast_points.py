@@ -21,7 +21,10 @@ does, and reads at each point ``drift_mm``, how far the rollout's end effector a
 demonstration's at step c - 1 (the last step its forecast there observed), and ``action_mm``, how far the actions
 it then executed at steps c .. c + T_e - 1 were from the demonstration's. Next to the teacher-forced error at the
 same point this tells a model that is wrong on the demonstrations' own histories from one that is right on them
-and amplifies a small drift of its own.
+and amplifies a small drift of its own. Which half of its own history leads it off is read from two mixed
+histories at each point, forecast again and compared with the demonstration's actions the same way:
+``own_states_demo_actions_mm`` (the states the rollout observed, the actions the demonstration took) and
+``demo_states_own_actions_mm`` (the demonstration's states, the rollout's own earlier forecast actions).
 """
 
 from __future__ import annotations
@@ -75,8 +78,10 @@ def point_errors(
 def closed_loop_errors(
     forecaster: Forecaster, episodes: Sequence[Episode], points: Sequence[int], t_execute: int = spec.T_EXECUTE
 ) -> dict[int, dict[str, list[float]]]:
-    """Per point c: the per-episode ``drift_mm`` and ``action_mm`` of a rollout on the episode's own scene."""
-    out: dict[int, dict[str, list[float]]] = {c: {"drift_mm": [], "action_mm": []} for c in points}
+    """Per point c: the per-episode ``drift_mm`` and ``action_mm`` of a rollout on the episode's own scene, and the
+    executed-action errors of the two mixed histories (module docstring)."""
+    mixed = ("own_states_demo_actions_mm", "demo_states_own_actions_mm")
+    out: dict[int, dict[str, list[float]]] = {c: {k: [] for k in ("drift_mm", "action_mm", *mixed)} for c in points}
     controller = ForecastController(forecaster, t_execute=t_execute)
     tasks: dict[str, Task] = {}  # one simulator per task, reset to each episode's seed
     try:
@@ -94,6 +99,11 @@ def closed_loop_errors(
                 done = slice(c, c + t_execute)
                 out[c]["drift_mm"].append(1000 * float(np.linalg.norm(got_s[c - 1, :3] - ep.state_vec[c - 1, :3])))
                 out[c]["action_mm"].append(_mean_mm(got_a[done, :3], ep.action_vec[done, :3]))
+                for key, (hs, ha) in zip(mixed, ((got_s, ep.action_vec), (ep.state_vec, got_a)), strict=True):
+                    history = forecaster.new_history()
+                    history.extend(hs[:c], ha[:c])
+                    f = forecaster.forecast(history)
+                    out[c][key].append(_mean_mm(f.actions[:t_execute, :3], ep.action_vec[done, :3]))
     finally:
         for task in tasks.values():
             task.close()
@@ -146,7 +156,9 @@ def main() -> None:
             for r in loop:
                 print(
                     f"  c {r['point']:4d}: drifted {r['drift_mm']:5.1f} mm by then, executed actions "
-                    f"{r['action_mm']:5.1f} mm (median {r['action_mm_p50']:5.1f}) ({r['episodes']} episodes)"
+                    f"{r['action_mm']:5.1f} mm (median {r['action_mm_p50']:5.1f}); from its own states and the demo's "
+                    f"actions {r['own_states_demo_actions_mm']:5.1f} mm, from the demo's states and its own actions "
+                    f"{r['demo_states_own_actions_mm']:5.1f} mm ({r['episodes']} episodes)"
                 )
         report.append(entry)
     if args.json is not None:

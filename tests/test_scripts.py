@@ -307,3 +307,14 @@ def test_forecast_points_compares_each_forecasts_executed_steps_with_the_demos_o
     hand = 1000 * np.linalg.norm(a[11:21, :3] - demo.action_vec[11:21, :3], axis=1).mean()
     np.testing.assert_allclose(loop[11]["action_mm"], [hand], rtol=1e-6)
     assert loop[11]["drift_mm"][0] > 0.1  # the tiny model's own steps are not the expert's
+    # The mixed histories: the rollout's observed states with the demo's actions, and the other way round.
+    for key, (hs, ha) in {
+        "own_states_demo_actions_mm": (s, demo.action_vec),
+        "demo_states_own_actions_mm": (demo.state_vec, a),
+    }.items():
+        history = forecaster.new_history()
+        history.extend(hs[:11], ha[:11])
+        mixed = forecaster.forecast(history).actions[:10, :3]
+        want = 1000 * np.linalg.norm(mixed - demo.action_vec[11:21, :3], axis=1).mean()
+        np.testing.assert_allclose(loop[11][key], [want], rtol=1e-6)
+    assert loop[11]["own_states_demo_actions_mm"] != loop[11]["demo_states_own_actions_mm"]

@@ -224,6 +224,8 @@ def test_train_command_learning_rate_options() -> None:
     assert (p.window_anchor, p.past_range, p.rollout_past) == ("forecast", (20, 20), 20)
     assert not p.model.use_index_embedding and p.model.use_position_token
     assert preset_for(train_cmd(residual_objects=True)).model.residual_objects
+    p = preset_for(train_cmd(drift_past=0.05, drift_ramp=20))
+    assert (p.drift_past, p.drift_ramp) == (0.05, 20) and preset_for(train_cmd()).drift_past == 0.0
     w = preset_for(train_cmd(nudge_s=2.0, max_intervention_s=3.0, human_weight=1.5, robot_weight=0.0)).step_weights
     assert (w.nudge_s, w.max_intervention_s, w.human, w.robot) == (2.0, 3.0, 1.5, 0.0)
     assert preset_for(train_cmd()).loss.gripper_weight == CPU.loss.gripper_weight
