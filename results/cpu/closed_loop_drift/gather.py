@@ -38,7 +38,8 @@ def main() -> None:
             entry = {"teacher_forced": {r["point"]: round(r["action_mm"], 1) for r in c["rows"]}}
             if "closed_loop" in c:
                 keys = ("drift_mm", "action_mm", "own_states_demo_actions_mm", "demo_states_own_actions_mm")
-                entry["closed_loop"] = {r["point"]: {k: round(r[k], 1) for k in keys if k in r} for r in c["closed_loop"]}
+                loop = c["closed_loop"]
+                entry["closed_loop"] = {r["point"]: {k: round(r[k], 1) for k in keys if k in r} for r in loop}
             points[f"{f.stem}"] = {"checkpoint": c["checkpoint"], "data": d["data"], "episodes": d["episodes"], **entry}
     runs: dict[str, Any] = {}
     for sel in sorted(args.work.glob("runs/**/selection.json")):
