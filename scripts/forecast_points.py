@@ -42,6 +42,7 @@ from assistive_teleop import spec
 from assistive_teleop.data.episode import Episode
 from assistive_teleop.data.store import EpisodeStore
 from assistive_teleop.forecast import Forecaster
+from assistive_teleop.forecast.forecaster import Forecast
 from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
 from assistive_teleop.sim import make_task
 from assistive_teleop.sim.base import Task
@@ -51,6 +52,13 @@ POINTS = (1, 11, 21, 31, 51, 81, 121)
 
 def _mean_mm(a: np.ndarray, b: np.ndarray) -> float:
     return 1000 * float(np.linalg.norm(a - b, axis=1).mean())
+
+
+def _forecast_after(forecaster: Forecaster, states: np.ndarray, actions: np.ndarray, c: int) -> Forecast:
+    """The forecast from a history of the first ``c`` steps of ``states`` and ``actions``."""
+    history = forecaster.new_history()
+    history.extend(states[:c], actions[:c])
+    return forecaster.forecast(history)
 
 
 def point_errors(
@@ -64,9 +72,7 @@ def point_errors(
         for c in points:
             if c < 1 or c + t_execute > len(ep):
                 continue
-            history = forecaster.new_history()
-            history.extend(states[:c], actions[:c])
-            f = forecaster.forecast(history)
+            f = _forecast_after(forecaster, states, actions, c)
             done = slice(c, c + t_execute)
             row = out[c]
             row["action_mm"].append(_mean_mm(f.actions[:t_execute, :3], actions[done, :3]))
@@ -100,9 +106,7 @@ def closed_loop_errors(
                 out[c]["drift_mm"].append(1000 * float(np.linalg.norm(got_s[c - 1, :3] - ep.state_vec[c - 1, :3])))
                 out[c]["action_mm"].append(_mean_mm(got_a[done, :3], ep.action_vec[done, :3]))
                 for key, (hs, ha) in zip(mixed, ((got_s, ep.action_vec), (ep.state_vec, got_a)), strict=True):
-                    history = forecaster.new_history()
-                    history.extend(hs[:c], ha[:c])
-                    f = forecaster.forecast(history)
+                    f = _forecast_after(forecaster, hs, ha, c)
                     out[c][key].append(_mean_mm(f.actions[:t_execute, :3], ep.action_vec[done, :3]))
     finally:
         for task in tasks.values():
