@@ -288,7 +288,7 @@ def _ddp_worker(rank: int, port: int, out: str) -> None:
     # Each rank dumps the weights it holds in memory after training.
     weights = {k: v.detach().contiguous() for k, v in r.model.state_dict().items()}
     save_file(weights, str(Path(out) / f"rank{rank}.safetensors"))
-    dist.destroy_process_group()
+    assert not dist.is_initialized()  # train destroyed the group it started, before the interpreter's exit
 
 
 def _free_port() -> int:

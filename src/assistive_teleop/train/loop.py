@@ -151,6 +151,7 @@ def ee_error_sums(pred_state: torch.Tensor, t: dict[str, torch.Tensor]) -> tuple
     return float((err * m).sum()), float(m.sum()), float((err * near).sum()), float(near.sum())
 
 
+@torch.no_grad()
 def evaluate(
     model: ForecastTransformer, batches: Sequence[WindowBatch], preset: TrainPreset, bf16: bool = False
 ) -> dict[str, float]:
@@ -180,18 +181,21 @@ def evaluate(
     return {k: v / max(n_steps, 1.0) for k, v in total.items()} | {"ee_ade_near": near_err / max(n_near, 1.0)}
 
 
-def _distributed() -> tuple[int, int, torch.device]:
-    """(rank, world size, device); initialises the process group under torchrun."""
+def _distributed() -> tuple[int, int, torch.device, bool]:
+    """(rank, world size, device, started); under torchrun it initialises the process group (started: True),
+    which ``train`` then destroys when it is done, while the interpreter is alive: a gloo group left to the
+    interpreter's exit can abort the process there (pytorch/pytorch#190489)."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world > 1 and not dist.is_initialized():
+    started = world > 1 and not dist.is_initialized()
+    if started:
         dist.init_process_group(backend="nccl" if torch.cuda.is_available() else "gloo")
     rank = dist.get_rank() if dist.is_initialized() else 0
     world = dist.get_world_size() if dist.is_initialized() else 1
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
         torch.cuda.set_device(local)
-        return rank, world, torch.device("cuda", local)
-    return rank, world, torch.device("cpu")
+        return rank, world, torch.device("cuda", local), started
+    return rank, world, torch.device("cpu"), started
 
 
 def _any_rank(flag: bool, world: int, device: torch.device) -> bool:
@@ -292,7 +296,7 @@ def train(
     has relearnt them.
     """
     out = Path(out)
-    rank, world, device = _distributed()
+    rank, world, device, started = _distributed()
     train_eps, valid_eps = split_valid(train_episodes, valid_episodes)
     max_steps = steps if steps is not None else preset.max_steps
     if max_steps <= 0:
@@ -514,6 +518,9 @@ def train(
         writer.close()
     if world > 1:
         dist.barrier()
+        del ddp_model  # it holds the group
+        if started:
+            dist.destroy_process_group()
     return TrainResult(
         out=out,
         steps=step,
