@@ -405,3 +405,38 @@ def test_collect_with_an_assist_checkpoint_stores_assisted_episodes(tmp_path, ti
         ep = st.read(0)
     assert ep.seed == 60 and ep.attrs.get("assisted") and ep.attrs["t_execute"] == 5
     assert spec.ActionMode.ROBOT in ep.action_mode and spec.ActionMode.HUMAN in ep.action_mode
+
+
+def test_scheduled_takeovers_branch_off_the_models_path_and_the_expert_finishes(tmp_path, task, tiny_checkpoint):
+    """``collect --takeover-at K1 K2``: the robot drives each episode's first K steps whatever it forecasts (the
+    tiny model cannot stack, and the operator would have stepped in at once), then the operator takes over for
+    good; K cycles over the seeds."""
+    from assistive_teleop.collect import CollectConfig, collect
+    from assistive_teleop.data.store import EpisodeStore
+
+    out = tmp_path / "branches.hdf5"
+    cfg = CollectConfig(task="stack", episodes=3, seed=61, out=out, assist_checkpoint=tiny_checkpoint, workers=2,
+                        nudge_from_here=True, takeover_at=(7, 30), progress=False)  # fmt: skip
+    summary = collect(cfg)
+    assert "--takeover-at 7 30" in summary["command"]
+    with EpisodeStore.open(out) as st:
+        eps = [st.read(n) for n in st.names()]
+    assert [ep.seed for ep in eps] == [61, 62, 63]
+    for ep, k in zip(eps, (7, 30, 7), strict=True):
+        assert ep.attrs["takeover_at"] == k and ep.attrs["interventions"] == 1
+        robot = np.full(len(ep), spec.ActionMode.HUMAN)
+        robot[:k] = spec.ActionMode.ROBOT
+        np.testing.assert_array_equal(ep.action_mode, robot)  # k robot steps, then the operator to the end
+    assert summary["successes"] >= 2  # the expert finishes the scenes from where the model left them
+    # Unscheduled, the same operator takes over from this model at once, on the first forecast it reads.
+    modes: list[int] = []
+    op = SimulatedOperator(task, make_expert("stack", 61), OperatorConfig(nudge_from_here=True))
+    ctl = ForecastController(Forecaster.load(tiny_checkpoint))
+    res = run_assisted(task, ctl, op, 61, on_step=lambda s, a, m: modes.append(m))
+    assert modes.index(spec.ActionMode.HUMAN) == 1 and res.reasons[0] == TakeoverReason.BAD_GRASP
+    with pytest.raises(ConfigError, match="takeover-at"):
+        CollectConfig(task="stack", episodes=1, seed=1, out=out, takeover_at=(5,))
+    with pytest.raises(ConfigError, match="at least 1"):
+        CollectConfig(task="stack", episodes=1, seed=1, out=out, assist_checkpoint=tiny_checkpoint, takeover_at=(0,))
+    with pytest.raises(ConfigError, match="takeover_at must be >= 0"):
+        OperatorConfig(takeover_at=-1)

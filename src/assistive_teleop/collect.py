@@ -62,6 +62,12 @@ class CollectConfig:
     from the first waypoint (``OperatorConfig.nudge_from_here``)."""
     t_execute: int = spec.T_EXECUTE
     """With --assist-checkpoint: actions the robot executes per forecast (the paper: T_e = 10)."""
+    takeover_at: tuple[int, ...] = ()
+    """With --assist-checkpoint: DAgger branches instead of a person's interventions. The robot drives each
+    episode's first K steps unjudged, then the operator takes over for good and finishes with its expert
+    (``OperatorConfig.takeover_at``); K cycles over the seeds (seed SEED+i uses the (i mod n)-th value), so that
+    one collection branches off the model's own path early and late. Train on them with ``finetune --robot-weight
+    0`` (the model's steps stay as history, out of the loss)."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1:
@@ -74,6 +80,10 @@ class CollectConfig:
             raise ConfigError("--nudge-from-here sets how the operator of --assist-checkpoint nudges; give both")
         if self.t_execute != spec.T_EXECUTE and self.assist_checkpoint is None:
             raise ConfigError("--t-execute sets how the forecaster of --assist-checkpoint runs; give both")
+        if self.takeover_at and self.assist_checkpoint is None:
+            raise ConfigError("--takeover-at says when the operator of --assist-checkpoint takes over; give both")
+        if any(k < 1 for k in self.takeover_at):
+            raise ConfigError(f"--takeover-at steps must be at least 1, got {list(self.takeover_at)}")
         if self.t_execute < 1:
             raise ConfigError(f"t_execute must be at least 1, got {self.t_execute}")
         if self.slips < 0:
@@ -101,6 +111,8 @@ class CollectConfig:
             args.append("--nudge-from-here")
         if self.t_execute != spec.T_EXECUTE:
             args += ["--t-execute", str(self.t_execute)]
+        if self.takeover_at:
+            args += ["--takeover-at", *map(str, self.takeover_at)]
         return shlex.join(args)
 
 
@@ -133,21 +145,23 @@ def _init_worker(
         _WORKER["forecaster"] = Forecaster.load(assist_checkpoint)
 
 
-def _run_seed(args: tuple[int, int | None, float]) -> Any:
+def _run_seed(args: tuple[int, int | None, float, int]) -> Any:
     from assistive_teleop.experts import make_expert, run_expert_episode
 
-    seed, max_steps, slips = args
+    seed, max_steps, slips, takeover_at = args
     task = _WORKER["task"]
     t0 = time.perf_counter()
     if "forecaster" in _WORKER:
         from assistive_teleop.forecast.rollout import ForecastController
         from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator, record_assisted_episode
 
-        config = OperatorConfig(nudge_from_here=_WORKER["nudge_from_here"])
+        config = OperatorConfig(nudge_from_here=_WORKER["nudge_from_here"], takeover_at=takeover_at)
         operator = SimulatedOperator(task, make_expert(task.name, seed), config)
         controller = ForecastController(_WORKER["forecaster"], t_execute=_WORKER["t_execute"])
         episode = record_assisted_episode(task, controller, operator, seed)
         episode.attrs["t_execute"] = controller.t_execute  # how the robot's steps were produced
+        if takeover_at:
+            episode.attrs["takeover_at"] = takeover_at
     else:
         episode = run_expert_episode(task, make_expert(task.name, seed, slips=slips), seed, max_steps=max_steps)
         if slips > 0:
@@ -156,11 +170,17 @@ def _run_seed(args: tuple[int, int | None, float]) -> Any:
     return episode
 
 
+def _takeover_at(cfg: CollectConfig, seed: int) -> int:
+    """The step after which the operator takes over on ``seed`` (0: it judges as a person would)."""
+    ks = cfg.takeover_at
+    return ks[(seed - cfg.seed) % len(ks)] if ks else 0
+
+
 def _episodes(cfg: CollectConfig, seeds: list[int]) -> Iterator[Any]:
     """Episodes of ``seeds`` in seed order, computed in ``cfg.workers`` processes (or in this one for W=1)."""
     if not seeds:
         return
-    jobs = [(s, cfg.max_steps, cfg.slips) for s in seeds]
+    jobs = [(s, cfg.max_steps, cfg.slips, _takeover_at(cfg, s)) for s in seeds]
     ckpt = None if cfg.assist_checkpoint is None else str(cfg.assist_checkpoint)
     init_args = (cfg.task, cfg.robot, seeds[0], ckpt, cfg.nudge_from_here, cfg.t_execute)
     if cfg.workers == 1:

@@ -87,6 +87,11 @@ class OperatorConfig:
             still goes beyond, by up to 4 cm (the hand holds the tool behind its tracked tip).
         give_up_after: after this many interventions the operator finishes the episode itself, as a person
             would rather than fight the model.
+        takeover_at: > 0: the operator does not judge at all; it lets the robot drive the episode's first
+            ``takeover_at`` steps, then takes over for good and finishes with its expert (with
+            ``nudge_from_here``, from where the hand is). Not a person's behaviour: a DAgger branch for
+            collecting recovery data, the model's own history followed by the expert's way on from it
+            (``collect --takeover-at``). 0: off.
         deadline_factor, deadline_slack_s: the operator takes over for good once the steps left in the episode
             are fewer than ``deadline_factor`` x its expert's estimate of the time to finish from here
             (``ScriptedExpert.duration_s``) + ``deadline_slack_s``. Set from the experts' own episodes on
@@ -111,6 +116,7 @@ class OperatorConfig:
     give_up_after: int = 4
     deadline_factor: float = 1.25
     deadline_slack_s: float = 1.0
+    takeover_at: int = 0
 
     def __post_init__(self) -> None:
         for name in ("grasp_tolerance", "stall_window_s", "stall_distance", "nudge_s"):
@@ -118,6 +124,8 @@ class OperatorConfig:
                 raise ConfigError(f"OperatorConfig.{name} must be positive, got {getattr(self, name)}")
         if self.deadline_factor < 0 or self.deadline_slack_s < 0:
             raise ConfigError("OperatorConfig.deadline_factor and deadline_slack_s must be >= 0")
+        if self.takeover_at < 0:
+            raise ConfigError(f"OperatorConfig.takeover_at must be >= 0 (0: off), got {self.takeover_at}")
         if self.lookahead_steps < 1 or self.give_up_after < 1:
             raise ConfigError("OperatorConfig.lookahead_steps and give_up_after must be >= 1")
 
@@ -129,6 +137,7 @@ class TakeoverReason:
     STALL = "no progress"
     HELP = "robot asked for help"
     DEADLINE = "time running out"
+    SCHEDULED = "scheduled take-over"
 
 
 @dataclass
@@ -285,6 +294,11 @@ class SimulatedOperator:
 
     def _watch(self, controller: ForecastController) -> str | None:
         """While the robot drives: the reason to take over now, or None."""
+        if self.config.takeover_at > 0:
+            if self._steps <= self.config.takeover_at:
+                return None
+            self._finishing = True
+            return TakeoverReason.SCHEDULED
         frozen = self._stalled()
         plan = self._fresh_plan()
         wandering = self._progress_stalled(plan)  # evaluated every step: it keeps the progress clock
