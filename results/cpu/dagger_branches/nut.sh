@@ -4,7 +4,7 @@
 # seed 0; 930 steps from the shipped pretrained model, object-frame pointer). branches: that model drives 35 new
 # scenes (500-534) for K = 20, 60, 100, 140 or 180 steps at T_e = 40, then the operator finishes. Then 600 more
 # steps from the base model on demos + branches (--robot-weight 0 --stop-at-ignored), against the control,
-# 600 more steps on the demos alone; agg and base1 (below). Each model alone on 40 dev scenes (3000000-39) at T_e = 40 --through-event 80.
+# 600 more steps on the demos alone; agg, base1, branchlo and controllo (below). Each model alone on 40 dev scenes (3000000-39) at T_e = 40 --through-event 80.
 export PYTHONPATH=/work/exp30/src
 M=/work/main
 cd /work/exp30
@@ -46,6 +46,16 @@ agg|base1)
   stamp "$1 train"
   A finetune --init $M/checkpoints/cpu/pretrained --data $data --out runs/nut/$1 --preset cpu --steps 930 \
     --warmup-steps 0 --threads 1 --pointer-in-object-frame $extra
+  stamp "$1 dev"
+  dev runs/nut/$1/last runs/nut/dev/$1
+  stamp "$1 done";;
+branchlo|controllo)
+  # branch and control again at a tenth of the fine-tuning rate (1.5e-5 instead of base's 1.5e-4)
+  data="$DEMOS"; extra=""
+  [ $1 = branchlo ] && data="$DEMOS data/branches_nut_round.hdf5" && extra="--robot-weight 0 --stop-at-ignored"
+  stamp "$1 train"
+  A finetune --init runs/nut/base/last --data $data --out runs/nut/$1 --preset cpu --steps 600 --warmup-steps 0 \
+    --seed 0 --threads 1 --lr 1.5e-5 $extra
   stamp "$1 dev"
   dev runs/nut/$1/last runs/nut/dev/$1
   stamp "$1 done";;
