@@ -440,3 +440,69 @@ def test_scheduled_takeovers_branch_off_the_models_path_and_the_expert_finishes(
         CollectConfig(task="stack", episodes=1, seed=1, out=out, assist_checkpoint=tiny_checkpoint, takeover_at=(0,))
     with pytest.raises(ConfigError, match="takeover_at must be >= 0"):
         OperatorConfig(takeover_at=-1)
+
+
+class _ReachTo(ScriptedExpert):
+    """Sends the hand to one fixed pose, the hand open."""
+
+    def __init__(self, goal: np.ndarray) -> None:
+        from assistive_teleop.experts.base import ExpertStyle
+
+        super().__init__(rng=0, style=ExpertStyle())
+        self.goal = goal
+
+    def plan(self, task):
+        from assistive_teleop.experts.base import OPEN, Segment
+
+        return [Segment("reach", lambda t: self.goal, OPEN, speed=0.3)]
+
+
+# The arm's joints where the model had left them on nut dev scene 3000016 (assist_failures_dev): the shoulder
+# (joint 2) and the elbow (joint 4) at their limits, the arm stretched out. Sent back towards its base from there,
+# the hand does not move.
+LOCKED_Q = np.array([-0.38, 1.76, -0.02, -0.07, 0.01, 1.08, -0.84])
+
+
+@pytest.mark.parametrize("unlock", [True, False])
+def test_operator_backs_a_locked_hand_out_towards_its_start_then_replans(task, unlock: bool) -> None:
+    # From a locked arm (a joint at its limit, the hand still and far from where it is sent) the person backs the
+    # hand out towards where the episode began, 1.5 cm a step for unlock_s, then re-plans; without it the hand
+    # stays locked.
+    cfg = OperatorConfig(max_nudge_s=60.0, unlock_after_s=1.0 if unlock else 0.0)
+    task.reset(3)
+    home = task.ee_pose()
+    robot, sim = task.env.robots[0], task.sim
+    sim.data.qpos[robot._ref_joint_pos_indexes] = LOCKED_Q
+    sim.data.qvel[robot._ref_joint_vel_indexes] = 0.0
+    sim.forward()
+    assert task.arm_joint_margins()[[1, 3]].max() < cfg.lock_margin
+    op = SimulatedOperator(task, _ReachTo(np.concatenate([[-0.136, -0.17, 0.83], task.ee_pose()[3:]])), cfg)
+    op.reset()
+    op._home = home  # the hand's pose at the episode's start, before the model drove the arm out
+    op._take_over(TakeoverReason.STALL)
+    backing, margins = [], []
+    for _ in range(120):
+        ee, was_backing = task.ee_pose(), op._backing > 0
+        action, mode = op.step(None)  # type: ignore[arg-type]  # the person drives throughout: no hand-back
+        assert mode == spec.ActionMode.HUMAN
+        if was_backing:  # exactly 1.5 cm from the hand towards its start pose, the start's orientation, hand open
+            step = action[:3] - ee[:3]
+            assert np.linalg.norm(step) == pytest.approx(cfg.unlock_speed / 20, rel=1e-6)
+            assert np.dot(step, home[:3] - ee[:3]) / np.linalg.norm(step) / np.linalg.norm(home[:3] - ee[:3]) > 0.999
+            np.testing.assert_allclose(action[3:7], home[3:], atol=1e-9)
+            assert action[7] == op.last_command == 0.0
+        backing.append(was_backing)
+        task.step(action)
+        margins.append(float(task.arm_joint_margins().min()))
+    off_goal = float(np.linalg.norm(task.ee_pose()[:3] - op.expert.goal[:3]))
+    if not unlock:  # it stays locked: a joint at its limit, the hand 11 cm short of where it is sent
+        assert op.unlocks == 0 and not any(backing)
+        assert max(margins[-20:]) < cfg.lock_margin and off_goal > 0.1
+        return
+    n = int(cfg.unlock_s * 20)
+    first = backing.index(True)
+    assert op.unlocks == 1 and backing[first : first + n + 1] == [True] * n + [False]  # one back-out, then the expert
+    assert first >= cfg.unlock_after_s * 20 and max(margins[: first - 1]) < cfg.lock_margin
+    assert margins[-1] > 0.1 and off_goal < 0.02  # out of the corner: the re-planned hand gets where it is sent
+    with pytest.raises(ConfigError, match="unlock_"):
+        OperatorConfig(unlock_s=-1.0)

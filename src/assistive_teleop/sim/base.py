@@ -217,6 +217,20 @@ class Task(ABC):
         mat = np.array(data.site_xmat[site_id]).reshape(3, 3)
         return np.concatenate([np.array(data.site_xpos[site_id]), _mat_to_quat(mat)])
 
+    def arm_joint_margins(self) -> FloatArray:
+        """Radians (one per arm joint) from each joint's position to its nearer limit: 0 at a limit, inf for a joint
+        without limits. Read from the model each call (a robosuite reset may rebuild the simulator)."""
+        model, data = self.env.sim.model, self.env.sim.data
+        out = []
+        for name in self._robot.robot_joints:
+            j = model.joint_name2id(name)
+            if not model.jnt_limited[j]:
+                out.append(np.inf)
+                continue
+            q, (lo, hi) = float(data.qpos[model.jnt_qposadr[j]]), model.jnt_range[j]
+            out.append(min(q - float(lo), float(hi) - q))
+        return np.asarray(out, dtype=np.float64)
+
     def gripper_state(self) -> float:
         """0 fully open .. 1 fully closed, from the finger separation."""
         q = self.env.sim.data.qpos[self._finger_qpos_idx]

@@ -92,6 +92,17 @@ class OperatorConfig:
             ``nudge_from_here``, from where the hand is). Not a person's behaviour: a DAgger branch for
             collecting recovery data, the model's own history followed by the expert's way on from it
             (``collect --takeover-at``). 0: off.
+        unlock_after_s, unlock_s, unlock_speed, lock_margin, lock_distance, lock_still, max_unlocks: while the
+            person drives, a hand that has been *locked* for ``unlock_after_s`` (a joint of the arm within
+            ``lock_margin`` rad of its limit, the hand more than ``lock_distance`` m from the pose it is sent to
+            and moved less than ``lock_still`` m meanwhile: the model drove the arm into a corner of its joint
+            space, which robosuite's OSC does not avoid) is backed out for ``unlock_s`` towards the hand's pose
+            at the episode's start, at ``unlock_speed`` m/s; then the person re-plans. At most ``max_unlocks``
+            times an episode. On dev scenes 3000000-29 with the shipped checkpoints, 7 of 19 assisted failures
+            had such a lock and no success did; backing out gained 2 of 60 itch scratching dev scenes and lost 1
+            (a false lock: the hand still for 1 s, the wrist at its limit, 15 steps before its carry arrived),
+            and changed no other task's successes (``results/cpu/assist_failures_dev/``). Off
+            (``unlock_after_s=0``) until a better test of a lock is found; ``eval``/``collect`` use the defaults.
         deadline_factor, deadline_slack_s: the operator takes over for good once the steps left in the episode
             are fewer than ``deadline_factor`` x its expert's estimate of the time to finish from here
             (``ScriptedExpert.duration_s``) + ``deadline_slack_s``. Set from the experts' own episodes on
@@ -114,6 +125,13 @@ class OperatorConfig:
     workspace_high: tuple[float, float, float] = tuple(WORKSPACE_HIGH)
     workspace_margin: float = 0.1
     give_up_after: int = 4
+    unlock_after_s: float = 0.0
+    unlock_s: float = 2.0
+    unlock_speed: float = 0.3
+    lock_margin: float = 0.01
+    lock_distance: float = 0.05
+    lock_still: float = 0.01
+    max_unlocks: int = 2
     deadline_factor: float = 1.25
     deadline_slack_s: float = 1.0
     takeover_at: int = 0
@@ -124,6 +142,9 @@ class OperatorConfig:
                 raise ConfigError(f"OperatorConfig.{name} must be positive, got {getattr(self, name)}")
         if self.deadline_factor < 0 or self.deadline_slack_s < 0:
             raise ConfigError("OperatorConfig.deadline_factor and deadline_slack_s must be >= 0")
+        lock = (self.unlock_after_s, self.unlock_s, self.unlock_speed, self.lock_margin, self.lock_distance)
+        if min(*lock, self.lock_still, self.max_unlocks) < 0:
+            raise ConfigError("OperatorConfig's unlock_* and lock_* parameters must be >= 0")
         if self.takeover_at < 0:
             raise ConfigError(f"OperatorConfig.takeover_at must be >= 0 (0: off), got {self.takeover_at}")
         if self.lookahead_steps < 1 or self.give_up_after < 1:
@@ -169,6 +190,11 @@ class SimulatedOperator:
     _steps: int = 0
     _finishing: bool = False
     last_command: float = 0.0  # the gripper command executed last step (the hand starts open)
+    unlocks: int = 0  # how often the person backed a locked hand out this episode
+    _home: FloatArray | None = None  # the hand's pose at the episode's start
+    _locked: int = 0
+    _locked_at: FloatArray | None = None  # where the hand was when the lock began
+    _backing: int = 0
 
     @property
     def finishing(self) -> bool:
@@ -184,6 +210,7 @@ class SimulatedOperator:
         self._positions = deque(maxlen=int(self.config.stall_window_s * CONTROL_FREQ))
         self._best_remaining, self._since_progress = 1 << 30, 0
         self._steps, self._finishing, self.last_command = 0, False, 0.0
+        self.unlocks, self._home, self._locked, self._locked_at, self._backing = 0, self.task.ee_pose(), 0, None, 0
 
     # ---- judging a forecast -----------------------------------------------------------------------------------
 
@@ -319,9 +346,14 @@ class SimulatedOperator:
         """While the person drives: the expert's action; hands back once the nudge is done."""
         # A person who sees the object slip out of the hand, or the plan carried out and the task still not
         # done (a hexagon that did not go into its slot, a block that fell off), goes back and tries again.
+        if self._backing > 0:
+            return self._back_out()
         if self._lost_grip() or (self.expert.done and not self.task.success()):
             self._replan()
         action = self.expert.act(self.task)
+        if self._hand_locked(action):
+            self.unlocks += 1
+            self._backing = max(1, int(self.config.unlock_s * CONTROL_FREQ))
         self._nudge_left -= 1
         self._nudge_steps += 1
         milestone = self.expert.segments_done > self._milestone_segment
@@ -339,6 +371,37 @@ class SimulatedOperator:
             self._positions.clear()
             controller.replan()
         return action
+
+    def _hand_locked(self, action: FloatArray) -> bool:
+        """The hand has been locked for ``unlock_after_s``: a joint at its limit, the hand far from ``action``."""
+        cfg = self.config
+        if cfg.unlock_after_s <= 0 or self._home is None or self.unlocks >= cfg.max_unlocks:
+            return False
+        ee = self.task.ee_pose()[:3]
+        at_limit = float(np.min(self.task.arm_joint_margins())) < cfg.lock_margin
+        far = float(np.linalg.norm(action[:3] - ee)) > cfg.lock_distance
+        if not (at_limit and far) or self._locked_at is None:
+            self._locked, self._locked_at = (1, ee) if at_limit and far else (0, None)
+        elif float(np.linalg.norm(ee - self._locked_at)) > cfg.lock_still:  # moving, if lagging: not locked
+            self._locked, self._locked_at = 1, ee
+        else:
+            self._locked += 1
+        if self._locked < cfg.unlock_after_s * CONTROL_FREQ:
+            return False
+        self._locked, self._locked_at = 0, None
+        return True
+
+    def _back_out(self) -> FloatArray:
+        """One step of backing the hand out towards its start pose, the gripper held; re-plans at the end."""
+        assert self._home is not None
+        self._backing -= 1
+        ee = self.task.ee_pose()[:3]
+        to = self._home[:3] - ee
+        step = self.config.unlock_speed / CONTROL_FREQ
+        goal = ee + to * min(1.0, step / max(float(np.linalg.norm(to)), 1e-9))
+        if self._backing == 0:
+            self._replan()
+        return spec.pack_action(np.concatenate([goal, self._home[3:]]), self.last_command)
 
     def _take_over(self, reason: str) -> None:
         self.in_control = True
