@@ -20,4 +20,4 @@ for seed in map(int, sys.argv[1:]):
             print(f"  seed {seed} step {t[0]} phase {op.expert.phase} moved {np.linalg.norm(b[:3]-a[:3])*1000:.1f} mm turned {ang:.1f} deg")
         prev[0] = op._backing; t[0] += 1
     r = run_assisted(task, ctl, op, seed, on_step=on_step)
-    print(seed, r.success, op.unlocks)
+    print(seed, r.success, getattr(op, "unlocks", "-"))

@@ -101,8 +101,9 @@ class OperatorConfig:
             times an episode. On dev scenes 3000000-29 with the shipped checkpoints, 7 of 19 assisted failures
             had such a lock and no success did; backing out gained 2 of 60 itch scratching dev scenes and lost 1
             (a false lock: the hand still for 1 s, the wrist at its limit, 15 steps before its carry arrived),
-            and changed no other task's successes (``results/cpu/assist_failures_dev/``). Off
-            (``unlock_after_s=0``) until a better test of a lock is found; ``eval``/``collect`` use the defaults.
+            and changed no other task's successes; nor did the rescues follow locks more than the loss did
+            (``results/cpu/assist_failures_dev/``). Off (``unlock_after_s=0``); ``eval``/``collect`` use the
+            defaults.
         deadline_factor, deadline_slack_s: the operator takes over for good once the steps left in the episode
             are fewer than ``deadline_factor`` x its expert's estimate of the time to finish from here
             (``ScriptedExpert.duration_s``) + ``deadline_slack_s``. Set from the experts' own episodes on
