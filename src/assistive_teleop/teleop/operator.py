@@ -381,12 +381,11 @@ class SimulatedOperator:
         ee = self.task.ee_pose()[:3]
         at_limit = float(np.min(self.task.arm_joint_margins())) < cfg.lock_margin
         far = float(np.linalg.norm(action[:3] - ee)) > cfg.lock_distance
-        if not (at_limit and far) or self._locked_at is None:
-            self._locked, self._locked_at = (1, ee) if at_limit and far else (0, None)
-        elif float(np.linalg.norm(ee - self._locked_at)) > cfg.lock_still:  # moving, if lagging: not locked
-            self._locked, self._locked_at = 1, ee
-        else:
+        still = self._locked_at is not None and float(np.linalg.norm(ee - self._locked_at)) <= cfg.lock_still
+        if at_limit and far and still:
             self._locked += 1
+        else:  # a lock (re)starts here, or there is none: a hand that moves, if lagging, is not locked
+            self._locked, self._locked_at = (1, ee) if at_limit and far else (0, None)
         if self._locked < cfg.unlock_after_s * CONTROL_FREQ:
             return False
         self._locked, self._locked_at = 0, None
