@@ -179,6 +179,23 @@ def test_operator_finishes_the_episode_itself_when_time_runs_out(task, tiny_chec
     assert TakeoverReason.DEADLINE not in off.reasons and not off.success
 
 
+def test_operator_that_had_to_help_leaves_more_time_before_the_deadline(task, tiny_checkpoint):
+    # The tiny model cannot stack, so the operator steps in. With the plain deadline it nudges and hands back;
+    # once it has helped, a helped-deadline factor this large says its expert could not finish in time from
+    # any later scene, so the first nudge is never handed back.
+    def who_drove(cfg: OperatorConfig) -> list[int]:
+        ctl = ForecastController(Forecaster.load(tiny_checkpoint), t_execute=10)
+        op = SimulatedOperator(task, make_expert("stack", 13), cfg)
+        modes: list[int] = []
+        run_assisted(task, ctl, op, seed=13, on_step=lambda s, a, m: modes.append(int(m)))
+        return modes[modes.index(spec.ActionMode.HUMAN) :]
+
+    assert spec.ActionMode.ROBOT in who_drove(OperatorConfig(deadline_factor_helped=0.0))  # handed back
+    assert set(who_drove(OperatorConfig(deadline_factor_helped=100.0))) == {spec.ActionMode.HUMAN}
+    with pytest.raises(ConfigError, match="deadline_factor_helped"):
+        OperatorConfig(deadline_factor_helped=-1.0)
+
+
 def _expert_until(task, seed: int, phase: str) -> ScriptedExpert:
     """The stack expert of ``seed`` drives from the scene's start until it begins ``phase``; returned to go on."""
     task.reset(seed)

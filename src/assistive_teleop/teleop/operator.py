@@ -110,6 +110,15 @@ class OperatorConfig:
             training seeds 0-4, not on evaluation seeds: there the real time to finish, read every 2 s, was
             0.65-0.79 of the estimate (median) on six tasks and 1.15 on itch_scratch, at most 1.33 (1.70 on
             itch_scratch). ``deadline_factor=0`` turns the deadline off.
+        deadline_factor_helped: > 0: the factor used instead of ``deadline_factor`` once the person has taken
+            over at least once this episode. A scene the model needed help in is seldom clean (a hexagon askew in
+            the hand, a nut pushed off its grasp), and from there the expert's first try often fails and it has
+            to try again, which the estimate does not count. 0: ``deadline_factor`` throughout. Chosen on dev
+            scenes with the shipped checkpoints (``results/cpu/operator_sweep_dev/``): over the seven tasks,
+            3000000-29 went 191 -> 198 of 210 assisted successes (+8, -1) and 3000030-59 185 -> 195 (+11, -1),
+            for 0.5-0.6 s more manual time an episode; 2.0 gained 1 of 150, 4.0 (as finishing after the first
+            take-over, ``give_up_after=1``) what 3.0 did, and raising ``deadline_factor`` itself instead took
+            over stack's scenes the model solves alone (manual time 0.1 -> 5.9 s at 2.5).
     """
 
     grasp_tolerance: float = 0.03
@@ -135,14 +144,15 @@ class OperatorConfig:
     max_unlocks: int = 2
     deadline_factor: float = 1.25
     deadline_slack_s: float = 1.0
+    deadline_factor_helped: float = 3.0
     takeover_at: int = 0
 
     def __post_init__(self) -> None:
         for name in ("grasp_tolerance", "stall_window_s", "stall_distance", "nudge_s"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"OperatorConfig.{name} must be positive, got {getattr(self, name)}")
-        if self.deadline_factor < 0 or self.deadline_slack_s < 0:
-            raise ConfigError("OperatorConfig.deadline_factor and deadline_slack_s must be >= 0")
+        if min(self.deadline_factor, self.deadline_slack_s, self.deadline_factor_helped) < 0:
+            raise ConfigError("OperatorConfig.deadline_factor, deadline_slack_s, deadline_factor_helped must be >= 0")
         lock = (self.unlock_after_s, self.unlock_s, self.unlock_speed, self.lock_margin, self.lock_distance)
         if min(*lock, self.lock_still, self.max_unlocks) < 0:
             raise ConfigError("OperatorConfig's unlock_* and lock_* parameters must be >= 0")
@@ -285,7 +295,9 @@ class SimulatedOperator:
         cfg = self.config
         if cfg.deadline_factor <= 0:
             return False
-        need_s = cfg.deadline_factor * self.expert.duration_s(self.task, plan) + cfg.deadline_slack_s
+        helped = self.interventions > 0 and cfg.deadline_factor_helped > 0
+        factor = cfg.deadline_factor_helped if helped else cfg.deadline_factor
+        need_s = factor * self.expert.duration_s(self.task, plan) + cfg.deadline_slack_s
         return self.task.horizon - self._steps <= need_s * CONTROL_FREQ
 
     def _progress_stalled(self, plan: list[Segment]) -> bool:
