@@ -8,7 +8,7 @@ task, fc = _task("itch_scratch"), _forecaster("/work/main/checkpoints/cpu/itch_s
 op = eval_operator(task, "itch_scratch", seed)
 done = []
 def on_step(state, action, mode):
-    if op.in_control and op.expert.phase == "descend" and op._steps in (150,) and not done:
+    if op.in_control and op.expert.phase == "descend" and op._steps in (int(sys.argv[2]) if len(sys.argv) > 2 else 150,) and not done:
         done.append(1)
         m, d = task.env.sim.model, task.env.sim.data
         for c in d.contact[: d.ncon]:
