@@ -116,9 +116,10 @@ class OperatorConfig:
             to try again, which the estimate does not count. 0: ``deadline_factor`` throughout. Chosen on dev
             scenes with the shipped checkpoints (``results/cpu/operator_sweep_dev/``): over the seven tasks,
             3000000-29 went 191 -> 198 of 210 assisted successes (+8, -1) and 3000030-59 185 -> 195 (+11, -1),
-            for 0.5-0.6 s more manual time an episode; 2.0 gained 1 of 150, 4.0 (as finishing after the first
-            take-over, ``give_up_after=1``) what 3.0 did, and raising ``deadline_factor`` itself instead took
-            over stack's scenes the model solves alone (manual time 0.1 -> 5.9 s at 2.5).
+            for 0.5-0.6 s more manual time an episode. On five of the tasks (150 episodes) 2.0 gained 2 and lost
+            1; 4.0, which is the same as finishing after the first take-over (``give_up_after=1``), one kit scene
+            more than 3.0 but never hands back. Raising ``deadline_factor`` itself instead took over stack's
+            scenes the model solves alone (manual time 0.1 -> 5.9 s at 2.5).
     """
 
     grasp_tolerance: float = 0.03
