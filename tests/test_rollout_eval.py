@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import replace
+import re
+from dataclasses import asdict, replace
 
 import numpy as np
 import pytest
@@ -196,6 +197,32 @@ def test_operator_that_had_to_help_leaves_more_time_before_the_deadline(task, ti
         OperatorConfig(deadline_factor_helped=-1.0)
 
 
+def test_operator_overrides_are_typed_and_bad_ones_say_what_is_wrong():
+    cfg = OperatorConfig().with_overrides(["deadline_factor_helped=0", "give_up_after=2", "nudge-from-here=true"])
+    assert (cfg.deadline_factor_helped, cfg.give_up_after, cfg.nudge_from_here) == (0.0, 2, True)
+    assert OperatorConfig().with_overrides(["workspace_low=-1,-1,0.5"]).workspace_low == (-1.0, -1.0, 0.5)
+    assert OperatorConfig().with_overrides([]) == OperatorConfig()
+    for bad, says in [
+        ("patience=3", "FIELD one of grasp_tolerance"),
+        ("give_up_after", "expected FIELD=VALUE"),
+        ("give_up_after=1.5", "give_up_after must be of type int, not '1.5'"),
+        ("nudge_s=nan", "nudge_s must be of type float"),
+        ("nudge_from_here=maybe", "must be of type bool"),
+        ("workspace_low=0,0", "must be of type tuple"),
+        ("give_up_after=0", "give_up_after must be >= 1"),  # the config's own checks still apply
+    ]:
+        with pytest.raises(ConfigError, match=re.escape(says)):
+            OperatorConfig().with_overrides([bad])
+
+
+def test_eval_hands_its_operator_overrides_to_every_assisted_episode(tiny_checkpoint):
+    ckpt = str(tiny_checkpoint)
+    plain = OperatorConfig(deadline_factor_helped=0.0)
+    nudging = run_job(Job("stack", "assistive", 13, ckpt, operator=plain))
+    once = run_job(Job("stack", "assistive", 13, ckpt, operator=replace(plain, give_up_after=1)))
+    assert nudging.interventions > 1 and once.interventions == 1
+
+
 def _expert_until(task, seed: int, phase: str) -> ScriptedExpert:
     """The stack expert of ``seed`` drives from the scene's start until it begins ``phase``; returned to go on."""
     task.reset(seed)
@@ -324,7 +351,8 @@ def test_eval_writes_every_output_with_the_right_columns(tmp_path, tiny_checkpoi
     for name in ("results.json", "results.csv", "episodes.csv", "table.md", "success.png"):
         assert (out / name).is_file(), name
     js = json.loads((out / "results.json").read_text())
-    assert set(js) >= {"tasks", "average", "checkpoint", "seeds", "command"}
+    assert set(js) >= {"tasks", "average", "checkpoint", "seeds", "command", "operator"}
+    assert js["operator"] == json.loads(json.dumps(asdict(OperatorConfig())))  # the whole config used
     assert js["seeds"] == [500, 501]
     cells = js["tasks"]["stack"]
     assert set(cells) == {"manual", "auto_scratch", "auto_pretrained", "assistive"}

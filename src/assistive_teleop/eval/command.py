@@ -5,7 +5,7 @@ from __future__ import annotations
 import shlex
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +44,10 @@ class EvalCommand:
     ask_threshold: float = 0.149
     """Mode assistive_ask: metres of forecast spread above which the robot asks for help (teleop.help.AskForHelp);
     the default is the 95th percentile of the ask score on stack training seeds (results/uncertainty/README.md)."""
+    operator: tuple[str, ...] = ()
+    """FIELD=VALUE overrides of the simulated operator's config (teleop.operator.OperatorConfig) in the assistive
+    modes, e.g. --operator deadline_factor_helped=0 for the operator before session 32. results.json records the
+    whole config used."""
 
 
 def _episodes_for(task: str, n: int) -> int:
@@ -53,10 +57,12 @@ def _episodes_for(task: str, n: int) -> int:
 def run_eval(cmd: EvalCommand) -> dict[str, Any]:
     from assistive_teleop.eval.harness import MODES, SIMULATOR_ERROR, Job, checkpoint_for, run_jobs, seen_among
     from assistive_teleop.eval.report import write_report
+    from assistive_teleop.teleop.operator import OperatorConfig
 
     unknown = set(cmd.modes) - set(MODES)
     if unknown:
         raise ConfigError(f"unknown mode(s) {sorted(unknown)}; choose from {', '.join(MODES)}")
+    operator = OperatorConfig().with_overrides(cmd.operator)
     jobs: list[Job] = []
     ckpts: dict[str, dict[str, str]] = {}
     for task in cmd.tasks:
@@ -79,7 +85,8 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
                 ckpts.setdefault(task, {})[mode] = str(path)
             ask = cmd.ask_threshold if mode == "assistive_ask" else None
             ckpt = None if path is None else str(path)
-            jobs += [Job(task, mode, s, ckpt, ask, cmd.gripper_check, cmd.t_execute, cmd.through_event) for s in seeds]  # type: ignore[arg-type]
+            job = Job(task, mode, 0, ckpt, ask, cmd.gripper_check, cmd.t_execute, cmd.through_event, operator)  # type: ignore[arg-type]
+            jobs += [replace(job, seed=s) for s in seeds]
     t0 = time.time()
     results = list(run_jobs(jobs, workers=cmd.workers))
     meta = {
@@ -88,6 +95,7 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
         "checkpoints": ckpts,
         "seeds": [cmd.seed_start, cmd.seed_start + max(_episodes_for(t, cmd.episodes) for t in cmd.tasks) - 1],
         "command": shlex.join(["assistive-teleop", *sys.argv[1:]]),
+        "operator": asdict(operator) if any(m.startswith("assistive") for m in cmd.modes) else None,
         "wall_time_s": round(time.time() - t0, 1),
     }
     summary = write_report(results, cmd.out, meta)

@@ -21,10 +21,13 @@ import os
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from assistive_teleop import spec
 from assistive_teleop.errors import CheckpointError, ConfigError, SimulationError
+
+if TYPE_CHECKING:
+    from assistive_teleop.teleop.operator import OperatorConfig
 
 __all__ = [
     "MODES",
@@ -51,6 +54,7 @@ class Job:
     gripper_check: float | None = None  # m, ForecastController's gripper check (None: the paper's loop)
     t_execute: int = spec.T_EXECUTE  # actions executed per forecast
     through_event: int | None = None  # ForecastController's through_event (None: the paper's loop)
+    operator: OperatorConfig | None = None  # the simulated operator's config in assistive modes (None: defaults)
 
 
 @dataclass(frozen=True)
@@ -139,13 +143,13 @@ def _forecaster(path: str, uncertainty: bool = False) -> Any:
     return Forecaster.load(path, uncertainty=uncertainty)
 
 
-def eval_operator(task: Any, task_name: str, seed: int) -> Any:
+def eval_operator(task: Any, task_name: str, seed: int, config: OperatorConfig | None = None) -> Any:
     """The simulated operator of evaluation scene ``seed``; its expert's style comes from a seed stream
-    (10_000_000 + seed) disjoint from the expert demonstrations'."""
+    (10_000_000 + seed) disjoint from the expert demonstrations'. ``config``: None for the defaults."""
     from assistive_teleop.experts import make_expert
-    from assistive_teleop.teleop.operator import SimulatedOperator
+    from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator
 
-    return SimulatedOperator(task, make_expert(task_name, 10_000_000 + seed))
+    return SimulatedOperator(task, make_expert(task_name, 10_000_000 + seed), config or OperatorConfig())
 
 
 SIMULATOR_ERROR = "simulator error"  # the reasons of an episode the simulator ended (counted as a failure)
@@ -181,7 +185,7 @@ def _run_episode(job: Job) -> EpisodeResult:
     if job.mode in ("auto_scratch", "auto_pretrained"):
         r = run_autonomous(task, controller, job.seed)
         return EpisodeResult(job.task, job.mode, job.seed, r.success, r.steps, 0.0, 0, r.forward_passes)
-    operator = eval_operator(task, job.task, job.seed)
+    operator = eval_operator(task, job.task, job.seed, job.operator)
     if asking:
         from assistive_teleop.teleop.help import AskForHelp
 

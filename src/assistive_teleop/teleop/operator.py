@@ -19,8 +19,8 @@ evaluation seeds.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -161,6 +161,40 @@ class OperatorConfig:
             raise ConfigError(f"OperatorConfig.takeover_at must be >= 0 (0: off), got {self.takeover_at}")
         if self.lookahead_steps < 1 or self.give_up_after < 1:
             raise ConfigError("OperatorConfig.lookahead_steps and give_up_after must be >= 1")
+
+    def with_overrides(self, overrides: Sequence[str]) -> OperatorConfig:
+        """This config with ``FIELD=VALUE`` overrides (``eval --operator``), e.g. ``deadline_factor_helped=0``.
+
+        Numbers, ``true``/``false``, and for the workspace corners three comma-separated numbers.
+        """
+        kinds = {f.name: str(f.type) for f in fields(self)}
+        values: dict[str, object] = {}
+        for item in overrides:
+            name, eq, text = item.partition("=")
+            name = name.strip().replace("-", "_")
+            if not eq or name not in kinds:
+                raise ConfigError(
+                    f"operator override {item!r}: expected FIELD=VALUE with FIELD one of {', '.join(kinds)}"
+                )
+            try:
+                values[name] = _parse_field(kinds[name], text.strip())
+            except ValueError:
+                wrong = f"{name} must be of type {kinds[name]}, not {text!r}"
+                raise ConfigError(f"operator override {item!r}: {wrong}") from None
+        return replace(self, **values)  # type: ignore[arg-type]
+
+
+def _parse_field(kind: str, text: str) -> object:
+    if kind == "bool":
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise ValueError(text)
+        return text.lower() in ("true", "1")
+    if kind == "int":
+        return int(text)
+    parts = [float(v) for v in text.split(",")]  # a float, or the workspace corners (three)
+    if len(parts) != (1 if kind == "float" else 3) or not np.all(np.isfinite(parts)):
+        raise ValueError(text)
+    return parts[0] if kind == "float" else tuple(parts)
 
 
 class TakeoverReason:
