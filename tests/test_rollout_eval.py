@@ -223,6 +223,27 @@ def test_eval_hands_its_operator_overrides_to_every_assisted_episode(tiny_checkp
     assert nudging.interventions > 1 and once.interventions == 1
 
 
+def test_collect_hands_its_operator_overrides_to_the_assisted_episodes(tmp_path, tiny_checkpoint):
+    from assistive_teleop.collect import CollectConfig, collect
+    from assistive_teleop.data.store import EpisodeStore
+
+    out = tmp_path / "assisted.hdf5"
+    over = ("give_up_after=1", "deadline_factor_helped=0")
+    cfg = CollectConfig(task="stack", episodes=1, seed=13, out=out, assist_checkpoint=tiny_checkpoint, operator=over,
+                        progress=False)  # fmt: skip
+    summary = collect(cfg)
+    assert "--operator give_up_after=1 deadline_factor_helped=0" in summary["command"]
+    with EpisodeStore.open(out) as st:
+        ep = st.read(st.names()[0])
+    assert ep.attrs["interventions"] == 1  # without the override this scene takes more (the eval test above)
+    with pytest.raises(ConfigError, match="--operator configures the operator of --assist-checkpoint"):
+        CollectConfig(task="stack", episodes=1, seed=1, out=out, operator=over)
+    with pytest.raises(ConfigError, match="operator override 'patience=3'"):
+        CollectConfig(
+            task="stack", episodes=1, seed=1, out=out, assist_checkpoint=tiny_checkpoint, operator=("patience=3",)
+        )
+
+
 def _expert_until(task, seed: int, phase: str) -> ScriptedExpert:
     """The stack expert of ``seed`` drives from the scene's start until it begins ``phase``; returned to go on."""
     task.reset(seed)

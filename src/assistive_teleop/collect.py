@@ -68,6 +68,9 @@ class CollectConfig:
     (``OperatorConfig.takeover_at``); K cycles over the seeds (seed SEED+i uses the (i mod n)-th value), so that
     one collection branches off the model's own path early and late. Train on them with ``finetune --robot-weight
     0`` (the model's steps stay as history, out of the loss)."""
+    operator: tuple[str, ...] = ()
+    """With --assist-checkpoint: FIELD=VALUE overrides of the simulated operator's config
+    (``teleop.operator.OperatorConfig``), as ``eval --operator`` takes them."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1:
@@ -82,6 +85,12 @@ class CollectConfig:
             raise ConfigError("--t-execute sets how the forecaster of --assist-checkpoint runs; give both")
         if self.takeover_at and self.assist_checkpoint is None:
             raise ConfigError("--takeover-at says when the operator of --assist-checkpoint takes over; give both")
+        if self.operator:
+            if self.assist_checkpoint is None:
+                raise ConfigError("--operator configures the operator of --assist-checkpoint; give both")
+            from assistive_teleop.teleop.operator import OperatorConfig
+
+            OperatorConfig().with_overrides(self.operator)  # a bad override fails here, before any episode
         if any(k < 1 for k in self.takeover_at):
             raise ConfigError(f"--takeover-at steps must be at least 1, got {list(self.takeover_at)}")
         if self.t_execute < 1:
@@ -113,6 +122,8 @@ class CollectConfig:
             args += ["--t-execute", str(self.t_execute)]
         if self.takeover_at:
             args += ["--takeover-at", *map(str, self.takeover_at)]
+        if self.operator:
+            args += ["--operator", *self.operator]
         return shlex.join(args)
 
 
@@ -129,6 +140,7 @@ def _init_worker(
     assist_checkpoint: str | None = None,
     nudge_from_here: bool = False,
     t_execute: int = spec.T_EXECUTE,
+    operator: tuple[str, ...] = (),
 ) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from assistive_teleop.sim import make_task
@@ -136,6 +148,7 @@ def _init_worker(
     _WORKER["task"] = make_task(task, first_seed, robot=robot)
     _WORKER["nudge_from_here"] = nudge_from_here
     _WORKER["t_execute"] = t_execute
+    _WORKER["operator"] = operator
     if assist_checkpoint is not None:
         import torch
 
@@ -156,6 +169,7 @@ def _run_seed(args: tuple[int, int | None, float, int]) -> Any:
         from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator, record_assisted_episode
 
         config = OperatorConfig(nudge_from_here=_WORKER["nudge_from_here"], takeover_at=takeover_at)
+        config = config.with_overrides(_WORKER["operator"])
         operator = SimulatedOperator(task, make_expert(task.name, seed), config)
         controller = ForecastController(_WORKER["forecaster"], t_execute=_WORKER["t_execute"])
         episode = record_assisted_episode(task, controller, operator, seed)
@@ -182,7 +196,7 @@ def _episodes(cfg: CollectConfig, seeds: list[int]) -> Iterator[Any]:
         return
     jobs = [(s, cfg.max_steps, cfg.slips, _takeover_at(cfg, s)) for s in seeds]
     ckpt = None if cfg.assist_checkpoint is None else str(cfg.assist_checkpoint)
-    init_args = (cfg.task, cfg.robot, seeds[0], ckpt, cfg.nudge_from_here, cfg.t_execute)
+    init_args = (cfg.task, cfg.robot, seeds[0], ckpt, cfg.nudge_from_here, cfg.t_execute, cfg.operator)
     if cfg.workers == 1:
         _init_worker(*init_args)
         try:
