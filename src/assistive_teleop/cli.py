@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import inspect as pyinspect
+import re
 import sys
 from collections.abc import Callable
 from typing import Annotated, Any
@@ -133,9 +135,36 @@ def _commands() -> dict[str, Callable[..., Any]]:
     }
 
 
+_LIST_ITEM = re.compile(r"([-*]|\d+[.)])\s")
+
+
+def unwrap_help(helptext: str) -> str:
+    """A docstring as ``--help`` shows it: wrapped lines joined into one, paragraphs and list items kept apart.
+
+    tyro 1.0.17 joins a line onto the previous one only when it starts with a letter, and it looks before it
+    dedents, so every indented line of a field's docstring kept its break and the help came out ragged, broken
+    where the source was."""
+    out: list[str] = []
+    for line in pyinspect.cleandoc(helptext).split("\n"):
+        line = line.strip()
+        if out and out[-1] and line and not _LIST_ITEM.match(line):
+            out[-1] += " " + line
+        elif line or (out and out[-1]):
+            out.append(line)
+    return "\n".join(out).strip()
+
+
+def _help_from_docstrings() -> None:
+    """Make tyro unwrap every help text it takes from a docstring (see ``unwrap_help``)."""
+    import tyro._strings
+
+    tyro._strings.remove_single_line_breaks = unwrap_help
+
+
 def main(argv: list[str] | None = None) -> None:
     from assistive_teleop.errors import AssistiveTeleopError
 
+    _help_from_docstrings()
     try:
         tyro.extras.subcommand_cli_from_dict(_commands(), args=argv)
     except AssistiveTeleopError as e:
