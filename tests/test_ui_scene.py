@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import logging
 import socket
+import sys
 
 import mujoco
 import numpy as np
@@ -136,6 +138,15 @@ def test_spacemouse_reports_and_absence() -> None:
     np.testing.assert_allclose(state, [1.0, -0.5, 0, 0, 0, 1.0])
     assert parse_spacemouse_report(bytes([3, 2]), state) == 2
     assert open_spacemouse(session=None) is None  # no hid module or no device here: the app runs without
+
+
+def test_without_hidapi_the_app_says_how_to_get_spacemouse_support(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    monkeypatch.setitem(sys.modules, "hid", None)  # `import hid` raises ImportError
+    with caplog.at_level(logging.INFO, logger="assistive_teleop.teleop.devices"):
+        assert open_spacemouse(session=None) is None
+    assert "bootstrap.sh --spacemouse" in caplog.text
 
 
 def test_framing_keeps_the_scene_in_view_and_left_of_the_panel() -> None:

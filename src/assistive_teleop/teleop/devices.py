@@ -135,6 +135,10 @@ def open_spacemouse(session: Any) -> SpaceMouseInput | None:
     try:
         import hid  # type: ignore[import-not-found,unused-ignore]
     except ImportError:
+        log.info(
+            "no SpaceMouse support installed (bash scripts/bootstrap.sh --spacemouse, or pip install "
+            "'assistive-teleop[spacemouse]'); using the browser gizmo"
+        )
         return None
     try:
         found = [d for d in hid.enumerate() if d.get("vendor_id") in SPACEMOUSE_VENDORS]

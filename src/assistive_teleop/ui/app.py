@@ -324,6 +324,17 @@ def first_new_seed(store_path: Path, task: str) -> int:
         return max([s for s in store.seeds(task) if s >= 0], default=-1) + 1
 
 
+def _show_app_messages() -> None:
+    """The app's own log lines on stderr: a browser connected or left, the input device in use (or how to get a
+    SpaceMouse working). Other libraries' loggers keep their level."""
+    logger = logging.getLogger("assistive_teleop")
+    if not logger.handlers:
+        handler = logging.StreamHandler()
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+
+
 def run_app(config: AppConfig, serve_for: float | None = None) -> None:
     """Build everything from ``config`` and serve until Ctrl-C (or for ``serve_for`` seconds)."""
     from assistive_teleop.data.store import EpisodeStore
@@ -332,6 +343,7 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
     from assistive_teleop.teleop.help import AskForHelp
     from assistive_teleop.teleop.session import ExpertPolicy, RobotPolicy, SessionConfig, load_forecast_policy
 
+    _show_app_messages()
     if config.finetune_after is not None and config.finetune_after <= 0:
         raise ConfigError(f"--finetune-after must be a positive number of minutes, got {config.finetune_after}")
     policy: RobotPolicy
