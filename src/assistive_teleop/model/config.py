@@ -26,7 +26,7 @@ _ADDED_LATER: dict[str, Any] = {
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """Shape of the forecasting transformer (paper §3; DESIGN.md "Model" and "Positional token").
+    """Shape of the forecasting transformer (paper §3; docs/DESIGN.md "Model" and "Positional token").
 
     The position token quantises the cumulative corner distance n_t (metres of travel summed over the 8 corners
     of the end-effector box, from the episode's first step) into ``position_resolution``-metre bins: 0.05 m of

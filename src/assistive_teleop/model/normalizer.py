@@ -19,7 +19,7 @@ class Normalizer(nn.Module):
     """x_norm = (x - mean) / std for states (36) and actions (8), in the window frame.
 
     The gripper dimensions are left as they are (mean 0, std 1): the decoder's gripper outputs are logits for a
-    BCE loss, not normalised values. Arithmetic is always fp32, also under bf16 autocast (DESIGN.md lessons).
+    BCE loss, not normalised values. Arithmetic is always fp32, also under bf16 autocast (docs/DESIGN.md lessons).
     The statistics live in the checkpoint's config.json (the buffers are not saved with the weights).
     """
 

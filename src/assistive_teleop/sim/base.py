@@ -22,7 +22,7 @@ from assistive_teleop.errors import SimulationError, SpecError
 
 __all__ = ["CONTROL_FREQ", "SuccessClock", "Task", "absolute_pose_controller"]
 
-CONTROL_FREQ = 20  # Hz; one action per 0.05 s (DESIGN.md)
+CONTROL_FREQ = 20  # Hz; one action per 0.05 s (docs/DESIGN.md)
 
 FloatArray = NDArray[np.float64]
 

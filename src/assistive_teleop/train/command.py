@@ -154,7 +154,7 @@ class TrainCommand(_SharedOptions):
     position_token: bool = True
     """Embed the paper's cumulative-corner-distance token (--no-position-token: the ablation)."""
     index_embedding: bool = True
-    """Embed each step's index in the window (--no-index-embedding: the ablation; DESIGN.md)."""
+    """Embed each step's index in the window (--no-index-embedding: the ablation; docs/DESIGN.md)."""
     residual_objects: bool = False
     """Predict the object slots as a change from the last observed step (beyond the paper; ModelConfig)."""
 
