@@ -421,6 +421,20 @@ def test_eval_refuses_seeds_the_checkpoint_trained_on(tmp_path, tiny_checkpoint)
         run_eval(cmd)
 
 
+def test_eval_warns_when_the_checkpoint_never_trained_on_the_task(tmp_path, tiny_checkpoint, capsys):
+    cmd = EvalCommand(
+        checkpoint=tiny_checkpoint, tasks=("drawer_open",), episodes=1, seed_start=3000000,
+        modes=("auto_pretrained", "assistive"), workers=1, out=tmp_path,
+    )  # fmt: skip
+    run_eval(cmd)
+    err = capsys.readouterr().err
+    assert err.count("warning: checkpoint") == 1  # once per task and checkpoint, not per mode
+    assert f"{tiny_checkpoint} was trained on stack, not on drawer_open" in err
+    capsys.readouterr()
+    run_eval(replace(cmd, tasks=("stack",), modes=("auto_pretrained",)))
+    assert "warning: checkpoint" not in capsys.readouterr().err
+
+
 def test_eval_refuses_unknown_modes_and_missing_checkpoints(tmp_path):
     with pytest.raises(ConfigError, match="unknown mode"):
         run_eval(EvalCommand(modes=("telepathy",), out=tmp_path))

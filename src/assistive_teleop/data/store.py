@@ -181,7 +181,7 @@ def open_hdf5(path: Path, mode: str = "r") -> h5py.File:
             head = f.read(8)
         raise DatasetError(
             f"{path} is not an HDF5 file (it starts with {head!r}); an episode store is an .hdf5 file written "
-            "by `assistive-teleop collect` or `assistive-teleop import robomimic`"
+            "by `assistive-teleop collect` or `assistive-teleop import-robomimic`"
         )
     try:
         # locking=False: readers and the single writer coordinate through the journal lock, not HDF5's.

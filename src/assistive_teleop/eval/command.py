@@ -55,7 +55,15 @@ def _episodes_for(task: str, n: int) -> int:
 
 
 def run_eval(cmd: EvalCommand) -> dict[str, Any]:
-    from assistive_teleop.eval.harness import MODES, SIMULATOR_ERROR, Job, checkpoint_for, run_jobs, seen_among
+    from assistive_teleop.eval.harness import (
+        MODES,
+        SIMULATOR_ERROR,
+        Job,
+        checkpoint_for,
+        run_jobs,
+        seen_among,
+        untrained_task_warning,
+    )
     from assistive_teleop.eval.report import write_report
     from assistive_teleop.teleop.operator import OperatorConfig
 
@@ -64,6 +72,7 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
         raise ConfigError(f"unknown mode(s) {sorted(unknown)}; choose from {', '.join(MODES)}")
     operator = OperatorConfig().with_overrides(cmd.operator)
     jobs: list[Job] = []
+    warned: set[tuple[str, Path]] = set()
     ckpts: dict[str, dict[str, str]] = {}
     for task in cmd.tasks:
         n = _episodes_for(task, cmd.episodes)
@@ -82,6 +91,10 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
                         f"checkpoint {path} trained (or was chosen) on {len(overlap)} of the evaluation scenes of "
                         f"{task} (seeds {overlap[0]}..{overlap[-1]}); choose --seed-start past them"
                     )
+                warning = None if (task, path) in warned else untrained_task_warning(path, task)
+                if warning:
+                    warned.add((task, path))
+                    print(f"{warning} (pass the {task} checkpoint, or a directory with one per task)", file=sys.stderr)
                 ckpts.setdefault(task, {})[mode] = str(path)
             ask = cmd.ask_threshold if mode == "assistive_ask" else None
             ckpt = None if path is None else str(path)

@@ -114,6 +114,18 @@ def training_seeds(checkpoint: Path) -> dict[str, set[int]]:
     return out
 
 
+def untrained_task_warning(checkpoint: Path, task: str) -> str | None:
+    """A warning when ``checkpoint`` (and the checkpoints it started from) never trained on ``task``, else None
+    (also when its data is not recorded)."""
+    trained_on = training_seeds(checkpoint)
+    if not trained_on or task in trained_on:
+        return None
+    return (
+        f"warning: checkpoint {checkpoint} was trained on {', '.join(sorted(trained_on))}, not on {task}: its {task} "
+        f"episodes measure transfer, not a {task} model"
+    )
+
+
 def seen_among(checkpoint: Path, task: str, seeds: Iterable[int]) -> list[int]:
     """The scenes of ``task`` among ``seeds`` that ``checkpoint`` trained (or was chosen) on, sorted."""
     return sorted(training_seeds(checkpoint).get(task, set()).intersection(seeds))

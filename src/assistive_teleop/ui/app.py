@@ -338,6 +338,7 @@ def _show_app_messages() -> None:
 def run_app(config: AppConfig, serve_for: float | None = None) -> None:
     """Build everything from ``config`` and serve until Ctrl-C (or for ``serve_for`` seconds)."""
     from assistive_teleop.data.store import EpisodeStore
+    from assistive_teleop.eval.harness import untrained_task_warning
     from assistive_teleop.experts import make_expert
     from assistive_teleop.sim import make_task
     from assistive_teleop.teleop.help import AskForHelp
@@ -355,6 +356,10 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
             uncertainty=config.uncertainty or config.ask_for_help is not None,
             through_event=config.through_event,
         )  # fails early
+        if config.checkpoint is not None:
+            warning = untrained_task_warning(Path(config.checkpoint), config.task)
+            if warning:
+                print(f"{warning} (leave --checkpoint out for the shipped {config.task} model)", flush=True)
     out = config.out if config.out is not None else Path(f"collected_{config.task}.hdf5")
     out.parent.mkdir(parents=True, exist_ok=True)
     seed = config.seed if config.seed is not None else first_new_seed(out, config.task)
