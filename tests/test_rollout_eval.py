@@ -14,7 +14,7 @@ from assistive_teleop import spec
 from assistive_teleop.errors import ConfigError, DatasetError
 from assistive_teleop.eval import harness
 from assistive_teleop.eval.command import EvalCommand, run_eval
-from assistive_teleop.eval.harness import SIMULATOR_ERROR, Job, run_job, training_seeds
+from assistive_teleop.eval.harness import SIMULATOR_ERROR, Job, run_job, training_seeds, untrained_task_warning
 from assistive_teleop.experts import ScriptedExpert, make_expert, run_expert_episode
 from assistive_teleop.forecast import Forecaster
 from assistive_teleop.forecast.rollout import ForecastController, run_autonomous
@@ -205,22 +205,36 @@ def test_operator_overrides_are_typed_and_bad_ones_say_what_is_wrong():
     for bad, says in [
         ("patience=3", "FIELD one of grasp_tolerance"),
         ("give_up_after", "expected FIELD=VALUE"),
-        ("give_up_after=1.5", "give_up_after must be of type int, not '1.5'"),
-        ("nudge_s=nan", "nudge_s must be of type float"),
-        ("nudge_from_here=maybe", "must be of type bool"),
-        ("workspace_low=0,0", "must be of type tuple"),
-        ("give_up_after=0", "give_up_after must be >= 1"),  # the config's own checks still apply
+        ("give_up_after=1.5", "give_up_after takes a whole number"),
+        ("nudge_s=nan", "nudge_s takes a finite number"),
+        ("deadline_factor=inf", "deadline_factor takes a finite number"),
+        ("nudge_from_here=maybe", "nudge_from_here takes true or false"),
+        ("workspace_low=0,0", "workspace_low takes three finite numbers, comma-separated"),
+        # The config's own checks still apply, and say which override broke them.
+        ("give_up_after=0", "operator override(s) give_up_after=0: OperatorConfig.lookahead_steps and give_up_after"),
+        ("stall_window_s=0.01", "stall_window_s must span at least two control steps"),  # an empty stall window
+        ("progress_timeout_s=-1", "progress_timeout_s must be positive"),
+        ("max_nudge_s=0", "max_nudge_s must be positive"),
+        ("cooldown_s=-1", "cooldown_s and workspace_margin must be >= 0"),
+        ("workspace_low=1,1,1", "must be below workspace_high"),
     ]:
         with pytest.raises(ConfigError, match=re.escape(says)):
             OperatorConfig().with_overrides([bad])
 
 
-def test_eval_hands_its_operator_overrides_to_every_assisted_episode(tiny_checkpoint):
-    ckpt = str(tiny_checkpoint)
+def test_eval_hands_its_operator_overrides_to_every_assisted_episode(tmp_path, tiny_checkpoint):
     plain = OperatorConfig(deadline_factor_helped=0.0)
-    nudging = run_job(Job("stack", "assistive", 13, ckpt, operator=plain))
-    once = run_job(Job("stack", "assistive", 13, ckpt, operator=replace(plain, give_up_after=1)))
-    assert nudging.interventions > 1 and once.interventions == 1
+    assert run_job(Job("stack", "assistive", 13, str(tiny_checkpoint), operator=plain)).interventions > 1
+    cmd = EvalCommand(
+        checkpoint=tiny_checkpoint, tasks=("stack",), episodes=1, seed_start=13, modes=("assistive",), workers=1,
+        out=tmp_path, operator=("deadline_factor_helped=0", "give_up_after=1"),
+    )  # fmt: skip
+    run_eval(cmd)
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["operator"] == json.loads(json.dumps(asdict(replace(plain, give_up_after=1))))
+    assert results["tasks"]["stack"]["assistive"]["interventions"] == 1  # the same scene, with the override
+    with pytest.raises(ConfigError, match="--operator configures the simulated person of the assistive modes"):
+        run_eval(replace(cmd, modes=("auto_pretrained",)))
 
 
 def test_collect_hands_its_operator_overrides_to_the_assisted_episodes(tmp_path, tiny_checkpoint):
@@ -238,6 +252,10 @@ def test_collect_hands_its_operator_overrides_to_the_assisted_episodes(tmp_path,
     assert ep.attrs["interventions"] == 1  # without the override this scene takes more (the eval test above)
     with pytest.raises(ConfigError, match="--operator configures the operator of --assist-checkpoint"):
         CollectConfig(task="stack", episodes=1, seed=1, out=out, operator=over)
+    with pytest.raises(ConfigError, match="sets the operator's takeover_at with --takeover-at"):
+        CollectConfig(
+            task="stack", episodes=1, seed=1, out=out, assist_checkpoint=tiny_checkpoint, operator=("takeover_at=5",)
+        )
     with pytest.raises(ConfigError, match="operator override 'patience=3'"):
         CollectConfig(
             task="stack", episodes=1, seed=1, out=out, assist_checkpoint=tiny_checkpoint, operator=("patience=3",)
@@ -433,6 +451,11 @@ def test_eval_warns_when_the_checkpoint_never_trained_on_the_task(tmp_path, tiny
     capsys.readouterr()
     run_eval(replace(cmd, tasks=("stack",), modes=("auto_pretrained",)))
     assert "warning: checkpoint" not in capsys.readouterr().err
+    # A run directory (the app and Forecaster.load take its best/) is read the same way; what cannot be read is
+    # left to loading the checkpoint to report, not to the warning.
+    from_run_dir = untrained_task_warning(tiny_checkpoint.parent, "drawer_open")
+    assert from_run_dir is not None and "was trained on stack, not on drawer_open" in from_run_dir
+    assert untrained_task_warning(tmp_path / "not_a_checkpoint", "stack") is None
 
 
 def test_eval_refuses_unknown_modes_and_missing_checkpoints(tmp_path):

@@ -91,6 +91,9 @@ class CollectConfig:
             from assistive_teleop.teleop.operator import OperatorConfig
 
             OperatorConfig().with_overrides(self.operator)  # a bad override fails here, before any episode
+            for name, flag in (("takeover_at", "--takeover-at K .."), ("nudge_from_here", "--nudge-from-here")):
+                if any(o.partition("=")[0].strip().replace("-", "_") == name for o in self.operator):
+                    raise ConfigError(f"collect sets the operator's {name} with {flag}, not --operator")
         if any(k < 1 for k in self.takeover_at):
             raise ConfigError(f"--takeover-at steps must be at least 1, got {list(self.takeover_at)}")
         if self.t_execute < 1:
@@ -174,8 +177,8 @@ def _run_seed(args: tuple[int, int | None, float, int]) -> Any:
         controller = ForecastController(_WORKER["forecaster"], t_execute=_WORKER["t_execute"])
         episode = record_assisted_episode(task, controller, operator, seed)
         episode.attrs["t_execute"] = controller.t_execute  # how the robot's steps were produced
-        if takeover_at:
-            episode.attrs["takeover_at"] = takeover_at
+        if config.takeover_at:
+            episode.attrs["takeover_at"] = config.takeover_at
     else:
         episode = run_expert_episode(task, make_expert(task.name, seed, slips=slips), seed, max_steps=max_steps)
         if slips > 0:

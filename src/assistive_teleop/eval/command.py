@@ -70,6 +70,8 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
     unknown = set(cmd.modes) - set(MODES)
     if unknown:
         raise ConfigError(f"unknown mode(s) {sorted(unknown)}; choose from {', '.join(MODES)}")
+    if cmd.operator and not any(m.startswith("assistive") for m in cmd.modes):
+        raise ConfigError("--operator configures the simulated person of the assistive modes; none is in --modes")
     operator = OperatorConfig().with_overrides(cmd.operator)
     jobs: list[Job] = []
     warned: set[tuple[str, Path]] = set()
@@ -94,7 +96,9 @@ def run_eval(cmd: EvalCommand) -> dict[str, Any]:
                 warning = None if (task, path) in warned else untrained_task_warning(path, task)
                 if warning:
                     warned.add((task, path))
-                    print(f"{warning} (pass the {task} checkpoint, or a directory with one per task)", file=sys.stderr)
+                    flag = "--scratch-checkpoint" if mode == "auto_scratch" else "--checkpoint"
+                    hint = f"pass {flag} the {task} checkpoint, or a directory with one per task"
+                    print(f"{warning} ({hint})", file=sys.stderr)
                 ckpts.setdefault(task, {})[mode] = str(path)
             ask = cmd.ask_threshold if mode == "assistive_ask" else None
             ckpt = None if path is None else str(path)

@@ -103,13 +103,13 @@ class OperatorConfig:
             (a false lock: the hand still for 1 s, the wrist at its limit, 15 steps before its carry arrived),
             and changed no other task's successes; nor did the rescues follow locks more than the loss did
             (``results/cpu/assist_failures_dev/``). Off (``unlock_after_s=0``); ``eval``/``collect`` use the
-            defaults.
+            defaults unless ``--operator`` changes them.
         deadline_factor, deadline_slack_s: the operator takes over for good once the steps left in the episode
             are fewer than ``deadline_factor`` x its expert's estimate of the time to finish from here
             (``ScriptedExpert.duration_s``) + ``deadline_slack_s``. Set from the experts' own episodes on
             training seeds 0-4, not on evaluation seeds: there the real time to finish, read every 2 s, was
             0.65-0.79 of the estimate (median) on six tasks and 1.15 on itch_scratch, at most 1.33 (1.70 on
-            itch_scratch). ``deadline_factor=0`` turns the deadline off.
+            itch_scratch). ``deadline_factor=0`` turns the deadline off, also once the person has helped.
         deadline_factor_helped: > 0: the factor used instead of ``deadline_factor`` once the person has taken
             over at least once this episode. A scene the model needed help in is seldom clean (a hexagon askew in
             the hand, a nut pushed off its grasp), and from there the expert's first try often fails and it has
@@ -149,9 +149,28 @@ class OperatorConfig:
     takeover_at: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("grasp_tolerance", "stall_window_s", "stall_distance", "nudge_s"):
+        for name in (
+            "grasp_tolerance",
+            "stall_window_s",
+            "stall_distance",
+            "nudge_s",
+            "progress_timeout_s",
+            "max_nudge_s",
+        ):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"OperatorConfig.{name} must be positive, got {getattr(self, name)}")
+        if self.stall_window_s * CONTROL_FREQ < 2:
+            raise ConfigError(
+                f"OperatorConfig.stall_window_s must span at least two control steps ({2 / CONTROL_FREQ} s), got "
+                f"{self.stall_window_s}"
+            )
+        if min(self.cooldown_s, self.workspace_margin) < 0:
+            raise ConfigError("OperatorConfig.cooldown_s and workspace_margin must be >= 0")
+        if not np.all(np.less(self.workspace_low, self.workspace_high)):
+            raise ConfigError(
+                f"OperatorConfig.workspace_low {self.workspace_low} must be below workspace_high "
+                f"{self.workspace_high} on every axis"
+            )
         if min(self.deadline_factor, self.deadline_slack_s, self.deadline_factor_helped) < 0:
             raise ConfigError("OperatorConfig.deadline_factor, deadline_slack_s, deadline_factor_helped must be >= 0")
         lock = (self.unlock_after_s, self.unlock_s, self.unlock_speed, self.lock_margin, self.lock_distance)
@@ -167,7 +186,7 @@ class OperatorConfig:
 
         Numbers, ``true``/``false``, and for the workspace corners three comma-separated numbers.
         """
-        kinds = {f.name: str(f.type) for f in fields(self)}
+        kinds = {f.name: _kind(getattr(self, f.name)) for f in fields(self)}
         values: dict[str, object] = {}
         for item in overrides:
             name, eq, text = item.partition("=")
@@ -179,9 +198,28 @@ class OperatorConfig:
             try:
                 values[name] = _parse_field(kinds[name], text.strip())
             except ValueError:
-                wrong = f"{name} must be of type {kinds[name]}, not {text!r}"
-                raise ConfigError(f"operator override {item!r}: {wrong}") from None
-        return replace(self, **values)  # type: ignore[arg-type]
+                raise ConfigError(f"operator override {item!r}: {name} takes {_EXPECTED[kinds[name]]}") from None
+        try:
+            return replace(self, **values)  # type: ignore[arg-type]
+        except ConfigError as e:
+            raise ConfigError(f"operator override(s) {' '.join(overrides)}: {e}") from None
+
+
+_EXPECTED = {
+    "bool": "true or false (or 1, 0)",
+    "int": "a whole number",
+    "float": "a finite number",
+    "tuple": "three finite numbers, comma-separated (x,y,z in metres)",
+}
+
+
+def _kind(default: object) -> str:
+    """How an override of a field with this default is parsed: bool, int, float, or tuple (a workspace corner)."""
+    if isinstance(default, bool):
+        return "bool"
+    if isinstance(default, int):
+        return "int"
+    return "tuple" if isinstance(default, tuple) else "float"
 
 
 def _parse_field(kind: str, text: str) -> object:
