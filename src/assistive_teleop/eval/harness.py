@@ -38,6 +38,7 @@ __all__ = [
     "run_jobs",
     "seen_among",
     "training_seeds",
+    "untrained_task_warning",
 ]
 
 Mode = Literal["manual", "auto_scratch", "auto_pretrained", "assistive", "assistive_ask"]
@@ -115,9 +116,15 @@ def training_seeds(checkpoint: Path) -> dict[str, set[int]]:
 
 
 def untrained_task_warning(checkpoint: Path, task: str) -> str | None:
-    """A warning when ``checkpoint`` (and the checkpoints it started from) never trained on ``task``, else None
-    (also when its data is not recorded)."""
-    trained_on = training_seeds(checkpoint)
+    """A warning when ``checkpoint`` (a checkpoint or a run directory, and the checkpoints it started from) never
+    trained on ``task``, else None: also when its data is not recorded or cannot be read (loading the checkpoint
+    is what says what is wrong with it)."""
+    from assistive_teleop.train.checkpoint import checkpoint_dir
+
+    try:
+        trained_on = training_seeds(checkpoint_dir(checkpoint))
+    except CheckpointError:
+        return None
     if not trained_on or task in trained_on:
         return None
     return (

@@ -38,7 +38,7 @@ from assistive_teleop import geometry, spec
 from assistive_teleop.data.windows import from_window_frame, to_window_frame
 from assistive_teleop.errors import ConfigError, SpecError
 from assistive_teleop.model.network import ForecastTransformer
-from assistive_teleop.train.checkpoint import load_checkpoint
+from assistive_teleop.train.checkpoint import checkpoint_dir, load_checkpoint
 from assistive_teleop.train.loop import bf16_supported
 
 __all__ = ["Forecast", "Forecaster", "History"]
@@ -180,9 +180,7 @@ class Forecaster:
     @classmethod
     def load(cls, path: str | Path, **kwargs: Any) -> Forecaster:
         """Load a checkpoint directory (or a training run directory holding ``best/``)."""
-        path = Path(path)
-        if not (path / "config.json").is_file() and (path / "best" / "config.json").is_file():
-            path = path / "best"
+        path = checkpoint_dir(path)
         ck = load_checkpoint(path)
         kwargs.setdefault("past_steps", ck.rollout_past)
         kwargs.setdefault("future_steps", ck.rollout_future)

@@ -134,10 +134,11 @@ def open_spacemouse(session: Any) -> SpaceMouseInput | None:
     """A ``SpaceMouseInput`` on the first SpaceMouse found, or None (no ``hid`` module, or no device)."""
     try:
         import hid  # type: ignore[import-not-found,unused-ignore]
-    except ImportError:
+    except ImportError as e:
         log.info(
-            "no SpaceMouse support installed (bash scripts/bootstrap.sh --spacemouse, or pip install "
-            "'assistive-teleop[spacemouse]'); using the browser gizmo"
+            "no SpaceMouse support (%s: bash scripts/bootstrap.sh --spacemouse, or pip install "
+            "'assistive-teleop[spacemouse]'); using the browser gizmo",
+            e,
         )
         return None
     try:

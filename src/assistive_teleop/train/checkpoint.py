@@ -33,6 +33,7 @@ from assistive_teleop.model.normalizer import Normalizer
 __all__ = [
     "FORMAT",
     "Checkpoint",
+    "checkpoint_dir",
     "file_sha256",
     "load_checkpoint",
     "load_train_state",
@@ -115,6 +116,14 @@ def _require(d: dict[str, Any], key: str, where: str) -> Any:
     if key not in d:
         raise CheckpointError(f"checkpoint {where} is missing field {key!r}")
     return d[key]
+
+
+def checkpoint_dir(path: str | Path) -> Path:
+    """The checkpoint directory that ``path`` names: itself, or for a training run directory its ``best/``."""
+    path = Path(path)
+    if not (path / "config.json").is_file() and (path / "best" / "config.json").is_file():
+        return path / "best"
+    return path
 
 
 def load_checkpoint(path: str | Path) -> Checkpoint:
