@@ -30,7 +30,7 @@ if ! .venv/bin/python -m pip install -q --index-url https://download.pytorch.org
   echo "note: PyTorch's CPU index was not reachable; installing torch==2.13.0 from pip's configured sources" >&2
   .venv/bin/python -m pip install -q "torch==2.13.0"
 fi
-if ! .venv/bin/python -c "import sys, torch; sys.exit(torch.version.cuda is not None)"; then
+if ! .venv/bin/python -W ignore -c "import sys, torch; sys.exit(torch.version.cuda is not None)"; then
   echo "warning: .venv has a CUDA build of torch; for the CPU one: .venv/bin/python -m pip install --force-reinstall" \
     "--index-url https://download.pytorch.org/whl/cpu torch==2.13.0" >&2
 fi
