@@ -270,6 +270,14 @@ def test_missing_checkpoint_says_what_to_do(tmp_path: Path) -> None:
         load_forecast_policy(tmp_path / "nope")
 
 
+def test_the_app_takes_a_directory_with_one_checkpoint_per_task_as_eval_does(tmp_path: Path, tiny_checkpoint: Path):
+    """``teleop --task stack --checkpoint checkpoints/cpu``: the task's checkpoint under it, not an error."""
+    (tmp_path / "stack").symlink_to(tiny_checkpoint, target_is_directory=True)
+    assert isinstance(load_forecast_policy(tmp_path, task="stack"), ForecastPolicy)
+    with pytest.raises(CheckpointError, match="no checkpoint for task 'drinking' under"):
+        load_forecast_policy(tmp_path, task="drinking")
+
+
 def test_the_apps_forecast_policy_takes_through_event(tiny_checkpoint: Path) -> None:
     """``teleop --through-event N`` reaches the app's controller, and a value it cannot honour is refused."""
     policy = load_forecast_policy(tiny_checkpoint, t_execute=4, through_event=12)

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from assistive_teleop import spec
 from assistive_teleop.errors import CheckpointError, ConfigError, SimulationError
+from assistive_teleop.train.checkpoint import checkpoint_dir, checkpoint_for
 
 if TYPE_CHECKING:
     from assistive_teleop.teleop.operator import OperatorConfig
@@ -72,16 +73,6 @@ class EpisodeResult:
     help_requests: int = 0
 
 
-def checkpoint_for(root: Path, task: str) -> Path:
-    """The checkpoint of ``task`` under ``root``: ROOT/<task>[/best] if it exists, else ROOT[/best] itself."""
-    for cand in (root / task, root / task / "best", root, root / "best"):
-        if (cand / "config.json").is_file():
-            return cand
-    raise CheckpointError(
-        f"no checkpoint for task {task!r} under {root}: expected {root}/{task}/config.json or {root}/config.json"
-    )
-
-
 def training_seeds(checkpoint: Path) -> dict[str, set[int]]:
     """Per task, the scene seeds of the episodes a checkpoint (and the checkpoints it started from) saw: those
     it trained on, and the dev scenes it was chosen on (``train.select``)."""
@@ -119,8 +110,6 @@ def untrained_task_warning(checkpoint: Path, task: str) -> str | None:
     """A warning when ``checkpoint`` (a checkpoint or a run directory, and the checkpoints it started from) never
     trained on ``task``, else None: also when its data is not recorded or cannot be read (loading the checkpoint
     is what says what is wrong with it)."""
-    from assistive_teleop.train.checkpoint import checkpoint_dir
-
     try:
         trained_on = training_seeds(checkpoint_dir(checkpoint))
     except CheckpointError:

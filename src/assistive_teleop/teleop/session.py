@@ -189,7 +189,8 @@ def load_forecast_policy(
     uncertainty: bool = False,
     through_event: int | None = None,
 ) -> RobotPolicy:
-    """The ``ForecastController`` over the forecaster in ``checkpoint`` (default: the shipped CPU checkpoint).
+    """The ``ForecastController`` over the forecaster in ``checkpoint`` (default: the shipped CPU checkpoint of
+    ``task``): a checkpoint, a training run, or with ``task`` a directory with one per task (``checkpoints/cpu``).
 
     ``uncertainty``: the forecaster also estimates its spread (``Forecast.spread``: the tube, ask-for-help).
     ``through_event``: ``ForecastController``'s (None: the paper's loop).
@@ -202,7 +203,10 @@ def load_forecast_policy(
         )
     from assistive_teleop.forecast.forecaster import Forecaster
     from assistive_teleop.forecast.rollout import ForecastController
+    from assistive_teleop.train.checkpoint import checkpoint_for
 
+    if task is not None and path.is_dir():
+        path = checkpoint_for(path, task)
     forecaster = Forecaster.load(path, uncertainty=uncertainty)
     return ForecastPolicy(ForecastController(forecaster, t_execute=t_execute, through_event=through_event))
 

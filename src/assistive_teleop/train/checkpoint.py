@@ -34,6 +34,7 @@ __all__ = [
     "FORMAT",
     "Checkpoint",
     "checkpoint_dir",
+    "checkpoint_for",
     "file_sha256",
     "load_checkpoint",
     "load_train_state",
@@ -124,6 +125,17 @@ def checkpoint_dir(path: str | Path) -> Path:
     if not (path / "config.json").is_file() and (path / "best" / "config.json").is_file():
         return path / "best"
     return path
+
+
+def checkpoint_for(root: Path, task: str) -> Path:
+    """The checkpoint of ``task`` under ``root``: ROOT/<task>[/best] if it exists, else ROOT[/best] itself (a
+    directory with one checkpoint per task, such as ``checkpoints/cpu``, or a single checkpoint or run)."""
+    for cand in (root / task, root / task / "best", root, root / "best"):
+        if (cand / "config.json").is_file():
+            return cand
+    raise CheckpointError(
+        f"no checkpoint for task {task!r} under {root}: expected {root}/{task}/config.json or {root}/config.json"
+    )
 
 
 def load_checkpoint(path: str | Path) -> Checkpoint:
