@@ -243,7 +243,10 @@ def test_collect_hands_its_operator_overrides_to_the_assisted_episodes(tmp_path,
 
     out = tmp_path / "assisted.hdf5"
     over = ("give_up_after=1", "deadline_factor_helped=0")
-    cfg = CollectConfig(task="stack", episodes=1, seed=13, out=out, assist_checkpoint=tiny_checkpoint, operator=over,
+    per_task = tmp_path / "checkpoints"  # a directory with one checkpoint per task, like checkpoints/cpu
+    per_task.mkdir()
+    (per_task / "stack").symlink_to(tiny_checkpoint, target_is_directory=True)
+    cfg = CollectConfig(task="stack", episodes=1, seed=13, out=out, assist_checkpoint=per_task, operator=over,
                         progress=False)  # fmt: skip
     summary = collect(cfg)
     assert "--operator give_up_after=1 deadline_factor_helped=0" in summary["command"]

@@ -56,7 +56,8 @@ class CollectConfig:
     only, not the operator of assisted ones."""
     assist_checkpoint: Path | None = None
     """Collect *assisted* episodes instead: this forecaster drives and the simulated operator intervenes (per-step
-    action_mode 0 robot / 1 human), as a person would in the app; for measuring continual learning."""
+    action_mode 0 robot / 1 human), as a person would in the app; for measuring continual learning. A checkpoint,
+    a training run, or a directory with one per task (``checkpoints/cpu``)."""
     nudge_from_here: bool = False
     """With --assist-checkpoint: the simulated operator nudges from where the hand is instead of re-planning
     from the first waypoint (``OperatorConfig.nudge_from_here``)."""
@@ -198,7 +199,11 @@ def _episodes(cfg: CollectConfig, seeds: list[int]) -> Iterator[Any]:
     if not seeds:
         return
     jobs = [(s, cfg.max_steps, cfg.slips, _takeover_at(cfg, s)) for s in seeds]
-    ckpt = None if cfg.assist_checkpoint is None else str(cfg.assist_checkpoint)
+    ckpt = None
+    if cfg.assist_checkpoint is not None:  # a checkpoint, a run, or a directory with one per task
+        from assistive_teleop.train.checkpoint import checkpoint_for
+
+        ckpt = str(checkpoint_for(cfg.assist_checkpoint, cfg.task))
     init_args = (cfg.task, cfg.robot, seeds[0], ckpt, cfg.nudge_from_here, cfg.t_execute, cfg.operator)
     if cfg.workers == 1:
         _init_worker(*init_args)

@@ -394,10 +394,10 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
     print(f"stopped; {session.saved} episodes saved to {out}", flush=True)
     if config.finetune_after is not None and config.robot == "forecast":
         from assistive_teleop.teleop.session import default_checkpoint
+        from assistive_teleop.train.checkpoint import checkpoint_for
         from assistive_teleop.train.command import finetune_collected
 
-        ckpt = Path(config.checkpoint) if config.checkpoint is not None else default_checkpoint(config.task)
-        if (ckpt / "best" / "config.json").is_file():
-            ckpt = ckpt / "best"
+        root = Path(config.checkpoint) if config.checkpoint is not None else default_checkpoint(config.task)
+        ckpt = checkpoint_for(root, config.task)  # the one the app ran: as load_forecast_policy resolved it
         new = finetune_collected(ckpt, out, config.finetune_after, t_execute=config.t_execute)
         print(f"next session: assistive-teleop teleop --task {config.task} --checkpoint {new}", flush=True)
