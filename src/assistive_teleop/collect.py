@@ -89,11 +89,11 @@ class CollectConfig:
         if self.operator:
             if self.assist_checkpoint is None:
                 raise ConfigError("--operator configures the operator of --assist-checkpoint; give both")
-            from assistive_teleop.teleop.operator import OperatorConfig
+            from assistive_teleop.teleop.operator import OperatorConfig, override_fields
 
             OperatorConfig().with_overrides(self.operator)  # a bad override fails here, before any episode
             for name, flag in (("takeover_at", "--takeover-at K .."), ("nudge_from_here", "--nudge-from-here")):
-                if any(o.partition("=")[0].strip().replace("-", "_") == name for o in self.operator):
+                if name in override_fields(self.operator):
                     raise ConfigError(f"collect sets the operator's {name} with {flag}, not --operator")
         if any(k < 1 for k in self.takeover_at):
             raise ConfigError(f"--takeover-at steps must be at least 1, got {list(self.takeover_at)}")

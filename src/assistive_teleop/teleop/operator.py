@@ -40,6 +40,7 @@ __all__ = [
     "OperatorConfig",
     "SimulatedOperator",
     "TakeoverReason",
+    "override_fields",
     "record_assisted_episode",
     "run_assisted",
 ]
@@ -189,8 +190,7 @@ class OperatorConfig:
         kinds = {f.name: _kind(getattr(self, f.name)) for f in fields(self)}
         values: dict[str, object] = {}
         for item in overrides:
-            name, eq, text = item.partition("=")
-            name = name.strip().replace("-", "_")
+            name, eq, text = _split_override(item)
             if not eq or name not in kinds:
                 raise ConfigError(
                     f"operator override {item!r}: expected FIELD=VALUE with FIELD one of {', '.join(kinds)}"
@@ -203,6 +203,17 @@ class OperatorConfig:
             return replace(self, **values)  # type: ignore[arg-type]
         except ConfigError as e:
             raise ConfigError(f"operator override(s) {' '.join(overrides)}: {e}") from None
+
+
+def _split_override(item: str) -> tuple[str, str, str]:
+    """``FIELD=VALUE`` as (field, "=", value); ``field-name`` is read as ``field_name``."""
+    name, eq, text = item.partition("=")
+    return name.strip().replace("-", "_"), eq, text
+
+
+def override_fields(overrides: Sequence[str]) -> list[str]:
+    """The ``OperatorConfig`` fields that ``FIELD=VALUE`` overrides name, in order."""
+    return [_split_override(item)[0] for item in overrides]
 
 
 _EXPECTED = {

@@ -65,6 +65,7 @@ __all__ = [
     "default_checkpoint",
     "load_forecast_policy",
     "recover_inflight",
+    "resolve_checkpoint",
 ]
 
 log = logging.getLogger(__name__)
@@ -182,6 +183,20 @@ def default_checkpoint(task: str | None = None) -> Path:
     return root if (root / "config.json").is_file() or task is None else root / task
 
 
+def resolve_checkpoint(checkpoint: str | os.PathLike[str] | None, task: str | None = None) -> Path:
+    """The checkpoint directory the app runs: ``checkpoint`` (default: the shipped CPU checkpoint of ``task``), a
+    checkpoint, a training run, or with ``task`` a directory with one per task (``checkpoints/cpu``)."""
+    path = Path(checkpoint) if checkpoint is not None else default_checkpoint(task)
+    if not path.exists():
+        raise CheckpointError(
+            f"no checkpoint at {path}. Pass --checkpoint DIR (a directory written by `assistive-teleop train`), "
+            "or run the app with --robot expert to let the scripted expert stand in for the forecaster."
+        )
+    from assistive_teleop.train.checkpoint import checkpoint_for
+
+    return checkpoint_for(path, task) if task is not None and path.is_dir() else path
+
+
 def load_forecast_policy(
     checkpoint: str | os.PathLike[str] | None,
     t_execute: int = spec.T_EXECUTE,
@@ -189,24 +204,15 @@ def load_forecast_policy(
     uncertainty: bool = False,
     through_event: int | None = None,
 ) -> RobotPolicy:
-    """The ``ForecastController`` over the forecaster in ``checkpoint`` (default: the shipped CPU checkpoint of
-    ``task``): a checkpoint, a training run, or with ``task`` a directory with one per task (``checkpoints/cpu``).
+    """The ``ForecastController`` over the forecaster in ``resolve_checkpoint(checkpoint, task)``.
 
     ``uncertainty``: the forecaster also estimates its spread (``Forecast.spread``: the tube, ask-for-help).
     ``through_event``: ``ForecastController``'s (None: the paper's loop).
     """
-    path = Path(checkpoint) if checkpoint is not None else default_checkpoint(task)
-    if not path.exists():
-        raise CheckpointError(
-            f"no checkpoint at {path}. Pass --checkpoint DIR (a directory written by `assistive-teleop train`), "
-            "or run the app with --robot expert to let the scripted expert stand in for the forecaster."
-        )
+    path = resolve_checkpoint(checkpoint, task)
     from assistive_teleop.forecast.forecaster import Forecaster
     from assistive_teleop.forecast.rollout import ForecastController
-    from assistive_teleop.train.checkpoint import checkpoint_for
 
-    if task is not None and path.is_dir():
-        path = checkpoint_for(path, task)
     forecaster = Forecaster.load(path, uncertainty=uncertainty)
     return ForecastPolicy(ForecastController(forecaster, t_execute=t_execute, through_event=through_event))
 

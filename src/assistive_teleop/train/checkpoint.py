@@ -130,7 +130,7 @@ def checkpoint_dir(path: str | Path) -> Path:
 def checkpoint_for(root: Path, task: str) -> Path:
     """The checkpoint of ``task`` under ``root``: ROOT/<task>[/best] if it exists, else ROOT[/best] itself (a
     directory with one checkpoint per task, such as ``checkpoints/cpu``, or a single checkpoint or run)."""
-    for cand in (root / task, root / task / "best", root, root / "best"):
+    for cand in (checkpoint_dir(root / task), checkpoint_dir(root)):
         if (cand / "config.json").is_file():
             return cand
     raise CheckpointError(

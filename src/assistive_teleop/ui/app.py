@@ -342,22 +342,30 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
     from assistive_teleop.experts import make_expert
     from assistive_teleop.sim import make_task
     from assistive_teleop.teleop.help import AskForHelp
-    from assistive_teleop.teleop.session import ExpertPolicy, RobotPolicy, SessionConfig, load_forecast_policy
+    from assistive_teleop.teleop.session import (
+        ExpertPolicy,
+        RobotPolicy,
+        SessionConfig,
+        load_forecast_policy,
+        resolve_checkpoint,
+    )
 
     _show_app_messages()
     if config.finetune_after is not None and config.finetune_after <= 0:
         raise ConfigError(f"--finetune-after must be a positive number of minutes, got {config.finetune_after}")
     policy: RobotPolicy
+    ckpt: Path | None = None  # the checkpoint the robot runs, resolved once (--finetune-after starts from it)
     if config.robot == "forecast":
+        ckpt = resolve_checkpoint(config.checkpoint, config.task)
         policy = load_forecast_policy(
-            config.checkpoint,
+            ckpt,
             t_execute=config.t_execute,
             task=config.task,
             uncertainty=config.uncertainty or config.ask_for_help is not None,
             through_event=config.through_event,
         )  # fails early
         if config.checkpoint is not None:
-            warning = untrained_task_warning(Path(config.checkpoint), config.task)
+            warning = untrained_task_warning(ckpt, config.task)
             if warning:
                 print(f"{warning} (leave --checkpoint out for the shipped {config.task} model)", flush=True)
     out = config.out if config.out is not None else Path(f"collected_{config.task}.hdf5")
@@ -392,12 +400,8 @@ def run_app(config: AppConfig, serve_for: float | None = None) -> None:
             session.close()  # the episode in flight stays journalled: the next start recovers it
     task.close()
     print(f"stopped; {session.saved} episodes saved to {out}", flush=True)
-    if config.finetune_after is not None and config.robot == "forecast":
-        from assistive_teleop.teleop.session import default_checkpoint
-        from assistive_teleop.train.checkpoint import checkpoint_for
+    if config.finetune_after is not None and ckpt is not None:
         from assistive_teleop.train.command import finetune_collected
 
-        root = Path(config.checkpoint) if config.checkpoint is not None else default_checkpoint(config.task)
-        ckpt = checkpoint_for(root, config.task)  # the one the app ran: as load_forecast_policy resolved it
         new = finetune_collected(ckpt, out, config.finetune_after, t_execute=config.t_execute)
         print(f"next session: assistive-teleop teleop --task {config.task} --checkpoint {new}", flush=True)
