@@ -10,6 +10,8 @@ import pytest
 from assistive_teleop import geometry as geo
 from assistive_teleop import spec
 from assistive_teleop.experts import make_expert
+from assistive_teleop.experts.base import DT as ITCH_DT
+from assistive_teleop.experts.itch_scratch import RETRY_TURN, ItchScratchExpert
 from assistive_teleop.sim import make_task
 from assistive_teleop.sim.drinking import DWELL_S as DRINK_DWELL
 from assistive_teleop.sim.drinking import STRAW_TIP, DrinkingTask
@@ -248,6 +250,52 @@ def test_itch_expert_grasps_again_when_the_tool_leaves_the_hand(itch: ItchScratc
         phases.append(expert.phase)
     assert phases[-1] in ("approach", "descend")  # re-planned the grasp instead of carrying the empty hand
     assert itch.ee_pose()[2] < 1.2  # the hand stays over the table, not off towards a far-away tip goal
+
+
+def _hand_x_heading(pose: np.ndarray) -> float:
+    """World heading (rad) of the hand's x axis, the fingers' closing direction, projected on the table."""
+    x = geo.quat_rotate(pose[3:], np.array([1.0, 0.0, 0.0]))
+    return float(np.arctan2(x[1], x[0]))
+
+
+def test_itch_expert_tries_another_angle_once_when_the_arm_cannot_follow(itch: ItchScratchTask) -> None:
+    itch.reset(2)
+    expert = make_expert("itch_scratch", seed=2)
+    assert isinstance(expert, ItchScratchExpert)
+    expert.reset(itch)
+    for _ in range(600):
+        itch.step(expert.act(itch))
+        if expert.phase == "approach_itch":
+            break
+    assert expert.phase == "approach_itch" and not expert.retried
+    before = _hand_x_heading(expert.segments[0].goal(itch))  # the approach's hand pose at the itch
+    # The arm stops following (as at a joint limit): the command runs ahead of a hand that stays where it is.
+    calls = 0
+    while not expert.retried and calls < 60:
+        expert.act(itch)
+        calls += 1
+    assert expert.retried and 0.3 / ITCH_DT < calls < 2.5 / ITCH_DT  # about a second after the command left it
+    assert expert.phase == "carry"  # re-planned from the tool in the hand, back up over the itch
+    after = _hand_x_heading(next(s for s in expert.segments if s.name == "approach_itch").goal(itch))
+    turn = np.degrees(abs((after - before + np.pi) % (2 * np.pi) - np.pi))
+    assert abs(turn - RETRY_TURN[0]) <= 16 + 3  # the retry's turn, give or take the redrawn +-8 degrees
+    phases = []
+    for _ in range(300):  # once an episode: held up again, it goes on with the second plan, never back to carry
+        expert.act(itch)
+        phases.append(expert.phase)
+    assert "touch" in phases and "carry" not in phases[phases.index("approach_itch") :]
+
+
+def test_itch_expert_that_the_arm_follows_never_retries(itch: ItchScratchTask) -> None:
+    itch.reset(2)
+    expert = make_expert("itch_scratch", seed=2)
+    assert isinstance(expert, ItchScratchExpert)
+    expert.reset(itch)
+    for _ in range(600):
+        itch.step(expert.act(itch))
+        if itch.success():
+            break
+    assert itch.success() and not expert.retried
 
 
 def test_drinking_expert_lifts_the_mug(drink: DrinkingTask) -> None:

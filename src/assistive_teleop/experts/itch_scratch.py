@@ -21,7 +21,7 @@ from assistive_teleop.sim.itch_scratch import (
     ItchScratchTask,
 )
 
-__all__ = ["APPROACH", "ItchScratchExpert"]
+__all__ = ["APPROACH", "RETRY_TURN", "ItchScratchExpert"]
 
 _DOWN = np.array([1.0, 0.0, 0.0, 0.0])  # grip site pointing down, its x axis along world x
 GRASP_FROM_TIP = 0.10  # m from the head centre to the grasp point along the handle
@@ -36,6 +36,13 @@ CLOSED_EMPTY = 0.9  # gripper reading above this: the fingers closed on nothing 
 HELD_DIST = 0.05  # m from the grip site to the grasp point on the handle: further, the tool is not in the hand
 TIP_GAIN = 1.5  # 1/s, integral gain on the tip's error while touching the itch
 TIP_CORRECTION_MAX = 0.04  # m per axis
+# A person who sees the hand held up short of the itch tries once more from another angle. On dev scenes the
+# assisted failures that reached the itch had a wrist joint at its limit and the hand 6-15 cm from where it was
+# sent, where successes stay within 3 cm (results/cpu/itch_retry/); turning the tool and dipping it less frees
+# the wrist in some of them.
+STUCK_DIST = 0.04  # m from the commanded hand to the real one ..
+STUCK_S = 1.0  # .. for this long, going to or at the itch: held up
+RETRY_TURN = (30.0, -15.0)  # degrees added to the approach's yaw and pitch on the second try (once an episode)
 
 # Per itch location: (yaw of the tool's pointing direction in degrees, downward pitch in degrees).
 # Yaw 0: the tool points away from the robot (handle towards it); yaw 90: it points towards the head.
@@ -92,10 +99,18 @@ def _holds_tool(task: ItchScratchTask, grasp_local: FloatArray) -> bool:
 _AFTER_GRASP = ("lift", "carry", "approach_itch", "touch", "scratch")
 
 
+_AT_ITCH = ("approach_itch", "touch", "scratch")
+
+
 class ItchScratchExpert(ScriptedExpert):
     _grasp_local: FloatArray = np.zeros(3)
+    retried = False  # this expert has re-planned its approach to the itch after being held up (``RETRY_TURN``)
+    _held_up_s = 0.0
 
     def act(self, task: Task) -> FloatArray:
+        if self._held_up(task):
+            self.retried = True
+            self.reset(task)
         # A person who sees the grasp miss (or the tool slip) goes back and grasps it again; without this the
         # tip goals (itch minus the tip's offset in the hand) would steer the empty hand far off the bed.
         if (
@@ -107,12 +122,25 @@ class ItchScratchExpert(ScriptedExpert):
             self.reset(task)
         return super().act(task)
 
+    def _held_up(self, task: Task) -> bool:
+        """The hand has stayed more than ``STUCK_DIST`` from its command for ``STUCK_S`` on the way to the itch
+        (first time only): the arm cannot follow, typically a wrist joint at its limit."""
+        if self.retried or self.phase not in _AT_ITCH or self._cmd is None:
+            self._held_up_s = 0.0
+            return False
+        far = float(np.linalg.norm(self._cmd[:3] - task.ee_pose()[:3])) > STUCK_DIST
+        self._held_up_s = self._held_up_s + DT if far else 0.0
+        return self._held_up_s > STUCK_S
+
     def plan(self, task: Task) -> list[Segment]:
         t = _as_itch(task)
         r = self.rng
         yaw_deg, pitch_deg = APPROACH[t.itch]
         yaw = np.radians(yaw_deg + r.uniform(-8, 8))
         pitch = np.radians(max(0.0, pitch_deg + r.uniform(-5, 5))) if pitch_deg > 0 else 0.0
+        if self.retried:
+            yaw += np.radians(RETRY_TURN[0])
+            pitch = max(0.0, pitch + np.radians(RETRY_TURN[1]))
         stand_off = float(r.uniform(0.05, 0.08))
         press = float(r.uniform(0.003, 0.006))  # m the tip aims past first contact
         hover = float(r.uniform(0.07, 0.11))
