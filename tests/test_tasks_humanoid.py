@@ -252,23 +252,30 @@ def test_itch_expert_grasps_again_when_the_tool_leaves_the_hand(itch: ItchScratc
     assert itch.ee_pose()[2] < 1.2  # the hand stays over the table, not off towards a far-away tip goal
 
 
-def _hand_x_heading(pose: np.ndarray) -> float:
-    """World heading (rad) of the hand's x axis, the fingers' closing direction, projected on the table."""
-    x = geo.quat_rotate(pose[3:], np.array([1.0, 0.0, 0.0]))
+def _itch_expert(itch: ItchScratchTask, seed: int) -> ItchScratchExpert:
+    itch.reset(seed)
+    expert = make_expert("itch_scratch", seed=seed)
+    assert isinstance(expert, ItchScratchExpert)
+    expert.reset(itch)
+    return expert
+
+
+def _approach_heading(expert: ItchScratchExpert, itch: ItchScratchTask) -> float:
+    """World heading (rad), projected on the table, of the hand's x axis (the fingers' closing direction) at the
+    plan's ``approach_itch`` goal."""
+    goal = next(s for s in expert.segments if s.name == "approach_itch").goal(itch)
+    x = geo.quat_rotate(goal[3:], np.array([1.0, 0.0, 0.0]))
     return float(np.arctan2(x[1], x[0]))
 
 
 def test_itch_expert_tries_another_angle_once_when_the_arm_cannot_follow(itch: ItchScratchTask) -> None:
-    itch.reset(2)
-    expert = make_expert("itch_scratch", seed=2)
-    assert isinstance(expert, ItchScratchExpert)
-    expert.reset(itch)
+    expert = _itch_expert(itch, 2)
     for _ in range(600):
         itch.step(expert.act(itch))
         if expert.phase == "approach_itch":
             break
     assert expert.phase == "approach_itch" and not expert.retried
-    before = _hand_x_heading(expert.segments[0].goal(itch))  # the approach's hand pose at the itch
+    before = _approach_heading(expert, itch)
     # The arm stops following (as at a joint limit): the command runs ahead of a hand that stays where it is.
     calls = 0
     while not expert.retried and calls < 60:
@@ -276,7 +283,7 @@ def test_itch_expert_tries_another_angle_once_when_the_arm_cannot_follow(itch: I
         calls += 1
     assert expert.retried and 0.3 / ITCH_DT < calls < 2.5 / ITCH_DT  # about a second after the command left it
     assert expert.phase == "carry"  # re-planned from the tool in the hand, back up over the itch
-    after = _hand_x_heading(next(s for s in expert.segments if s.name == "approach_itch").goal(itch))
+    after = _approach_heading(expert, itch)
     turn = np.degrees(abs((after - before + np.pi) % (2 * np.pi) - np.pi))
     assert abs(turn - RETRY_TURN[0]) <= 16 + 3  # the retry's turn, give or take the redrawn +-8 degrees
     phases = []
@@ -287,10 +294,7 @@ def test_itch_expert_tries_another_angle_once_when_the_arm_cannot_follow(itch: I
 
 
 def test_itch_expert_that_the_arm_follows_never_retries(itch: ItchScratchTask) -> None:
-    itch.reset(2)
-    expert = make_expert("itch_scratch", seed=2)
-    assert isinstance(expert, ItchScratchExpert)
-    expert.reset(itch)
+    expert = _itch_expert(itch, 2)
     for _ in range(600):
         itch.step(expert.act(itch))
         if itch.success():
