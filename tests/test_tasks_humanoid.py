@@ -219,10 +219,16 @@ def test_no_interpenetration_in_initial_scenes(fixture: str, request: pytest.Fix
 # ---- experts ---------------------------------------------------------------------------------------------------
 
 
-def test_itch_expert_picks_up_the_tool(itch: ItchScratchTask) -> None:
-    itch.reset(2)
-    expert = make_expert("itch_scratch", seed=2)
+def _itch_expert(itch: ItchScratchTask, seed: int) -> ItchScratchExpert:
+    itch.reset(seed)
+    expert = make_expert("itch_scratch", seed=seed)
+    assert isinstance(expert, ItchScratchExpert)
     expert.reset(itch)
+    return expert
+
+
+def test_itch_expert_picks_up_the_tool(itch: ItchScratchTask) -> None:
+    expert = _itch_expert(itch, 2)
     z0 = itch.tool_tip()[2]
     d0 = np.linalg.norm(itch.tool_tip() - itch.itch_pose()[:3])
     for _ in range(200):
@@ -233,10 +239,8 @@ def test_itch_expert_picks_up_the_tool(itch: ItchScratchTask) -> None:
 
 
 def test_itch_expert_grasps_again_when_the_tool_leaves_the_hand(itch: ItchScratchTask) -> None:
-    itch.reset(2)
+    expert = _itch_expert(itch, 2)
     start = itch.tool_pose()
-    expert = make_expert("itch_scratch", seed=2)
-    expert.reset(itch)
     for _ in range(400):
         itch.step(expert.act(itch))
         if expert.phase == "carry":
@@ -250,14 +254,6 @@ def test_itch_expert_grasps_again_when_the_tool_leaves_the_hand(itch: ItchScratc
         phases.append(expert.phase)
     assert phases[-1] in ("approach", "descend")  # re-planned the grasp instead of carrying the empty hand
     assert itch.ee_pose()[2] < 1.2  # the hand stays over the table, not off towards a far-away tip goal
-
-
-def _itch_expert(itch: ItchScratchTask, seed: int) -> ItchScratchExpert:
-    itch.reset(seed)
-    expert = make_expert("itch_scratch", seed=seed)
-    assert isinstance(expert, ItchScratchExpert)
-    expert.reset(itch)
-    return expert
 
 
 def _approach_heading(expert: ItchScratchExpert, itch: ItchScratchTask) -> float:

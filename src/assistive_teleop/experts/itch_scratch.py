@@ -37,8 +37,8 @@ HELD_DIST = 0.05  # m from the grip site to the grasp point on the handle: furth
 TIP_GAIN = 1.5  # 1/s, integral gain on the tip's error while touching the itch
 TIP_CORRECTION_MAX = 0.04  # m per axis
 # A person who sees the hand held up short of the itch tries once more from another angle. On dev scenes the
-# assisted failures that reached the itch had a wrist joint at its limit and the hand 6-15 cm from where it was
-# sent, where successes stay within 3 cm (results/cpu/itch_retry/); turning the tool and dipping it less frees
+# assisted failures that reached the itch had a wrist joint at its limit and the hand 55-156 mm from where it
+# was sent, where successes stay within 31 mm (results/cpu/itch_retry/); turning the tool and dipping it less frees
 # the wrist in some of them.
 STUCK_DIST = 0.04  # m from the commanded hand to the real one ..
 STUCK_S = 1.0  # .. for this long, going to or at the itch: held up
