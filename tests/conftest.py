@@ -1,4 +1,5 @@
-"""Shared across test files: one stack simulator, three real demonstrations, a tiny checkpoint, a hand-made forecast."""
+"""Shared across test files: one stack simulator, three real demonstrations, a tiny checkpoint, a hand-made forecast,
+recorded take-over states."""
 
 from __future__ import annotations
 
@@ -11,6 +12,11 @@ from assistive_teleop import spec
 from assistive_teleop.forecast import Forecast
 
 TRAIN_SEEDS = (0, 1, 2)
+
+
+def recorded_state(name: str, key: str) -> np.ndarray:
+    """A simulator state from tests/data/NAME_takeover_states.npz, for Task.set_sim_state after reset(seed)."""
+    return np.load(Path(__file__).parent / "data" / f"{name}_takeover_states.npz")[key]
 
 
 def forecast_through(points: np.ndarray, close_at: int, open_at: int | None = None) -> Forecast:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from assistive_teleop.experts.stack import StackExpert
 from assistive_teleop.sim.nut_round import NutRoundTask
 from assistive_teleop.sim.pick_place import PickPlaceTask
 from assistive_teleop.sim.stack import BLUE_HALF, ORANGE_HALF, StackTask
+from conftest import recorded_state
 
 CASES = [("pick_place", "Panda"), ("pick_place", "Sawyer"), ("nut_round", "Panda")]
 
@@ -216,11 +216,6 @@ def test_kit_expert_taking_over_a_seated_hexagon_lets_go_and_withdraws() -> None
 # Simulator states recorded where the simulated operator took over from a model. The stack ones come from the
 # shipped stack model's assisted episodes (`collect --assist-checkpoint checkpoints/cpu/stack`, scenes 216 and
 # 217); each test names its own.
-def _recorded_state(name: str, key: str) -> np.ndarray:
-    """A simulator state from tests/data/NAME_takeover_states.npz, for Task.set_sim_state after reset(seed)."""
-    return np.load(Path(__file__).parent / "data" / f"{name}_takeover_states.npz")[key]
-
-
 def test_stack_expert_taking_over_a_block_held_across_its_corner_keeps_holding_it() -> None:
     """The model sometimes grasps the block at the wrong yaw, across a corner: the gripper reads ~0.3, not the
     ~0.5 of a square grasp. A take-over there must carry on (lift / carry / place), not open the gripper to
@@ -228,7 +223,7 @@ def test_stack_expert_taking_over_a_block_held_across_its_corner_keeps_holding_i
     task = StackTask(seed=0)
     try:
         task.reset(216)
-        task.set_sim_state(_recorded_state("stack", "carried_across_corner"))
+        task.set_sim_state(recorded_state("stack", "carried_across_corner"))
         assert 0.25 < task.gripper_state() < 0.35  # held, across the corner
         blue0 = task.entity_poses()[0]
         assert blue0[2] > 0.95  # carried high above the table
@@ -243,7 +238,7 @@ def test_stack_expert_taking_over_a_block_held_just_above_its_place_lowers_it() 
     task = StackTask(seed=0)
     try:
         task.reset(217)
-        task.set_sim_state(_recorded_state("stack", "opening_just_above"))
+        task.set_sim_state(recorded_state("stack", "opening_just_above"))
         expert = StackExpert(rng=5)
         expert.reset(task)
         assert [s.name for s in expert.segments] == ["lower", "release", "retreat"]
@@ -263,7 +258,7 @@ def test_kit_expert_taking_over_a_hexagon_jammed_in_the_open_hand_carries_it_ins
     task = KitHexagonTask(seed=0)
     try:
         task.reset(2000041)
-        task.set_sim_state(_recorded_state("kit", "jammed_in_open_hand"))
+        task.set_sim_state(recorded_state("kit", "jammed_in_open_hand"))
         assert not task.hexagon_grasped() and task.gripper_state() < 0.05
         expert = KitHexagonExpert(rng=5)
         expert.reset(task)
@@ -284,7 +279,7 @@ def test_nut_expert_taking_over_a_nut_held_by_its_ring_carries_it_on() -> None:
     task = NutRoundTask(seed=0)
     try:
         task.reset(2000005)
-        task.set_sim_state(_recorded_state("nut", "held_by_ring"))
+        task.set_sim_state(recorded_state("nut", "held_by_ring"))
         assert float(np.linalg.norm(task.ee_pose()[:3] - task.handle_pose()[:3])) > 0.03  # not at the handle
         lifted = task.nut_centre()[2]
         _keeps_holding(task, NutRoundExpert(rng=5), 30)

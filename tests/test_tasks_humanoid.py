@@ -289,6 +289,22 @@ def test_itch_expert_tries_another_angle_once_when_the_arm_cannot_follow(itch: I
     assert "touch" in phases and "carry" not in phases[phases.index("approach_itch") :]
 
 
+def test_itch_expert_re_planning_with_the_tool_in_the_hand_keeps_holding_it(itch: ItchScratchTask) -> None:
+    """Scene 5's itch is on the left upper arm, reached with the tool pointing along +y. Re-planned there (as the
+    retry re-plans), the grasp point used to slide along the handle as for a tool lying by the robot's pedestal,
+    away from the hand, and the new plan opened the hand over the patient to grasp the tool again."""
+    expert = _itch_expert(itch, 5)
+    for _ in range(600):
+        itch.step(expert.act(itch))
+        if expert.phase == "approach_itch":
+            break
+    assert expert.phase == "approach_itch"
+    grasp = expert._grasp_local.copy()
+    expert.reset(itch)
+    assert expert.segments[0].name == "carry"
+    np.testing.assert_array_equal(expert._grasp_local, grasp)
+
+
 def test_itch_expert_that_the_arm_follows_never_retries(itch: ItchScratchTask) -> None:
     expert = _itch_expert(itch, 2)
     for _ in range(600):

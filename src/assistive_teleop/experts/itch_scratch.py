@@ -162,6 +162,11 @@ class ItchScratchExpert(ScriptedExpert):
         y0 = float((tool0[:3] + geo.quat_rotate(tool0[3:], local))[1])
         if axis_y > 0.5 and y0 > GRASP_MAX_Y:  # slide the grasp along the handle, away from the pedestal
             local[0] = max(GRASP_MIN_LOCAL_X, local[0] - (y0 - GRASP_MAX_Y) / axis_y)
+        # Re-planned with the tool in the hand (the retry, a take-over mid-carry): it is held where it was grasped.
+        # The slide above is for a tool lying on the tray; held high over the bed it would move the grasp point
+        # off the hand, and the plan would open the hand to grasp the tool anew, over the patient.
+        if _holds_tool(t, self._grasp_local):
+            local = self._grasp_local
         self._grasp_local = local
 
         def grasp_point(tk: Task) -> FloatArray:
