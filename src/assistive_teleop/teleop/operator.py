@@ -74,8 +74,10 @@ class OperatorConfig:
             (the object is placed and let go) the person does not hand back for the retreat: it finishes.
         hand_back_after_last_grasp: when the plan's last gripper change is a grasp (drinking, itch scratching:
             the carry comes after it), hand back after it instead of finishing. Measured on dev seeds
-            3000000-19 with the shipped checkpoints: drinking 20/20 either way, manual time 12.0 -> 8.3 s;
-            itch scratching 17 -> 12 of 20 successes (the model, handed the tool, wanders off with it). Off.
+            3000000-19 with the shipped checkpoints before ``deadline_factor_helped``: drinking 20/20 either way,
+            manual time 12.0 -> 8.3 s; itch scratching 17 -> 12 of 20 successes (the model, handed the tool,
+            wanders off with it). With today's operator (session 36, 3000000-59) drinking falls 60 -> 41 of 60
+            and its manual time rises 11.9 -> 13.2 s (``results/cpu/operator_sweep_dev/``, section 6). Off.
         nudge_from_here: the expert's plan at a take-over skips the waypoints that would be a detour from
             where the hand is (``ScriptedExpert.shortcut``): the block held above its place is lowered there,
             not lifted back to carrying height first. A nudge, as the paper's person gives, rather than a
