@@ -19,7 +19,7 @@ from assistive_teleop.sim.humanoid import figure_mjcf, lying_supine, seated_in_w
 from assistive_teleop.sim.itch_scratch import DWELL_S as ITCH_DWELL
 from assistive_teleop.sim.itch_scratch import ITCH_LOCATIONS, TOOL_HEAD_RADIUS, TOOL_TIP, ItchScratchTask, itch_index
 from assistive_teleop.teleop.operator import OperatorConfig, SimulatedOperator, TakeoverReason
-from conftest import forecast_through
+from conftest import forecast_through, recorded_state
 
 
 @pytest.fixture(scope="module")
@@ -312,6 +312,28 @@ def test_itch_expert_that_the_arm_follows_never_retries(itch: ItchScratchTask) -
         if itch.success():
             break
     assert itch.success() and not expert.retried
+
+
+def test_itch_expert_taking_over_low_beside_the_handle_lifts_clear_before_moving_over(itch: ItchScratchTask) -> None:
+    """The model brought the open hand down 4 cm beside the handle, 1 cm above its height (dev scene 3000014, where
+    the simulated operator took over). Moving over from there, the fingers swept the tool 9 cm off its tray onto
+    the mattress, between the tray and the patient's thigh, and the hand never got down to it again. The expert
+    lifts the hand clear first: the tool stays where it lay until the fingers close on it, then comes up."""
+    itch.reset(3000014)
+    itch.set_sim_state(recorded_state("itch", "low_beside_handle"))
+    tool0 = itch.tool_pose()[:3]
+    expert = make_expert("itch_scratch", seed=5)
+    expert.reset(itch)
+    assert expert.segments[0].name == "clear"
+    for _ in range(300):
+        itch.step(expert.act(itch))
+        if expert.phase == "lift":
+            break
+    assert expert.phase == "lift"
+    assert np.linalg.norm(itch.tool_pose()[:3] - tool0) < 0.01  # not pushed on the way
+    for _ in range(40):
+        itch.step(expert.act(itch))
+    assert itch.tool_pose()[2] > tool0[2] + 0.03  # and in the hand
 
 
 def test_drinking_expert_lifts_the_mug(drink: DrinkingTask) -> None:

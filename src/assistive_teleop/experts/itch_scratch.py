@@ -43,6 +43,11 @@ TIP_CORRECTION_MAX = 0.04  # m per axis
 STUCK_DIST = 0.04  # m from the commanded hand to the real one ..
 STUCK_S = 1.0  # .. for this long, going to or at the itch: held up
 RETRY_TURN = (30.0, -15.0)  # degrees added to the approach's yaw and pitch on the second try (once an episode)
+# Taking over with the open hand down beside the handle (the model came down next to it), a person lifts the hand
+# clear before moving over it: the approach's sweep at handle height pushed the tool off its tray onto the
+# mattress, between the tray and the patient's thigh, where the hand no longer fits (results/cpu/itch_clear/).
+CLEAR_BELOW = 0.05  # m above the grasp point: a hand lower than this ..
+CLEAR_XY = 0.10  # m .. and this near the grasp point (horizontally) first rises to the approach's height
 
 # Per itch location: (yaw of the tool's pointing direction in degrees, downward pitch in degrees).
 # Yaw 0: the tool points away from the robot (handle towards it); yaw 90: it points towards the head.
@@ -191,6 +196,15 @@ class ItchScratchExpert(ScriptedExpert):
             ee = tk.ee_pose()
             return np.concatenate([[ee[0], ee[1], SAFE_Z], ee[3:]])
 
+        def cleared(tk: Task) -> FloatArray:
+            # Straight up from wherever the hand is: with a joint at its limit the arm drifts sideways as it
+            # rises, and the segment ends once the hand is high enough, not when it is back over its start.
+            ee = tk.ee_pose()
+            return np.concatenate([ee[:2], [grasp_point(tk)[2] + hover], ee[3:]])
+
+        ee0, grasp0 = t.ee_pose(), grasp_point(t)
+        low = ee0[2] < grasp0[2] + CLEAR_BELOW and float(np.linalg.norm(ee0[:2] - grasp0[:2])) < CLEAR_XY
+
         def hand_for_tip(tk: Task, tip_goal: FloatArray) -> FloatArray:
             it = _as_itch(tk)
             ee = it.ee_pose()
@@ -232,7 +246,9 @@ class ItchScratchExpert(ScriptedExpert):
             return hand_for_tip(tk, tip_goal + tip_correction)
 
         fast, slow = float(r.uniform(0.2, 0.3)), float(r.uniform(0.05, 0.08))
+        clear = [Segment("clear", cleared, OPEN, speed=slow * 2, tol=0.01)] if low else []
         pick = [
+            *clear,
             Segment("approach", above_tool, OPEN, speed=fast, tol=0.01, curve=0.03),
             Segment("descend", at_tool, OPEN, speed=slow, tol=0.005),
             Segment("grasp", at_tool, CLOSE, speed=slow, dwell=float(r.uniform(0.4, 0.6)), track=False),
