@@ -317,6 +317,31 @@ def test_a_failed_save_in_the_app_pauses_and_keeps_the_episode(task, tmp_path: P
         read_only.close()
 
 
+def test_the_app_marks_the_itch_where_no_geom_shows_it_and_moves_the_mark_with_the_scene() -> None:
+    """The itch is a site on the skin: the browser, which draws geoms, would not show where to scratch."""
+    import socket
+
+    from assistive_teleop.ui.app import TeleopApp
+
+    itch = make_task("itch_scratch", 3)
+    s = TeleopSession(itch, ExpertPolicy(make_expert("itch_scratch", 0)), None, None, SessionConfig(seed=3))
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    app = TeleopApp(s, port=port, shadows=False)
+    try:
+        assert set(app.goals) == {"itch"}
+        np.testing.assert_allclose(app.goals["itch"].position, itch.itch_pose()[:3], atol=1e-6)
+        first = itch.itch_pose()[:3]
+        s.next_scene()
+        app._redraw(force=True)
+        assert np.linalg.norm(itch.itch_pose()[:3] - first) > 0.05  # scene 4's itch is elsewhere on the body
+        np.testing.assert_allclose(app.goals["itch"].position, itch.itch_pose()[:3], atol=1e-6)
+    finally:
+        app.server.stop()
+        itch.close()
+
+
 def test_a_new_app_session_starts_after_the_last_stored_scene_of_its_task(tmp_path: Path) -> None:
     from dataclasses import replace
 

@@ -99,6 +99,11 @@ class Task(ABC):
     def success(self) -> bool:
         """Whether the task is solved in the current simulator state."""
 
+    def goal_markers(self) -> dict[str, FloatArray]:
+        """World positions (3,) of goals a person must see that no geom of the scene shows, by label (the app
+        draws a sphere at each). None by default: the slot, drawer, peg or mouth is there to see."""
+        return {}
+
     def episode_attrs(self) -> dict[str, Any]:
         """Extra per-episode facts recorded at the end of an episode (e.g. a second success criterion)."""
         return {}

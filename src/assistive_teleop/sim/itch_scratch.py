@@ -170,6 +170,10 @@ class ItchScratchTask(Task):
         """World pose (7,) of the itch site (z axis along the skin's outward normal)."""
         return self.site_pose(self._itch_site)
 
+    def goal_markers(self) -> dict[str, FloatArray]:
+        """The itch: a site on the skin, drawn by MuJoCo's renderer but by no geom."""
+        return {"itch": self.itch_pose()[:3]}
+
     def entity_poses(self) -> FloatArray:
         tool = self.tool_pose()
         return np.stack([np.concatenate([self.tool_tip(), tool[3:]]), self.itch_pose()])

@@ -33,6 +33,7 @@ __all__ = ["AppConfig", "TeleopApp", "panel_markdown", "run_app"]
 
 log = logging.getLogger(__name__)
 GIZMO_SCALE = 0.18  # m: size of the target gizmo
+GOAL_RGB = (230, 40, 160)  # the goal markers' spheres (Task.goal_markers): a colour no task's scene uses
 
 
 # The task names, spelled out so that --help lists them and tyro refuses others (a test checks them against
@@ -148,6 +149,7 @@ class TeleopApp:
         self.ghost = self.session.read_sim(lambda m, d: TargetGhost(s, m, d, self.session.task.ee_pose()))
         self.ghost.set_pose(v.target)
         self.overlay = ForecastOverlay(s)
+        self.goals: dict[str, Any] = {}  # label -> sphere handle, one per Task.goal_markers()
 
     def _build_panel(self) -> None:
         gui = self.server.gui
@@ -273,6 +275,7 @@ class TeleopApp:
                 v.forecast_ee, v.forecast_grip, v.gripper_cmd, v.forecast_spread, alert=v.asking_help
             )
             self.ghost.set_pose(v.target)
+            self._draw_goals(self.session.read_sim(lambda m, d: self.session.task.goal_markers()))
         text = panel_markdown(v)
         if text != self.status.content:
             self.status.content = text
@@ -284,6 +287,19 @@ class TeleopApp:
         self.b_pause.label = "Continue (space)" if v.asking_help else "Resume (space)" if v.paused else "Pause (space)"
         self._sync_gizmo(v)
         self.frames_drawn += 1
+
+    def _draw_goals(self, goals: dict[str, np.ndarray]) -> None:
+        """A labelled sphere at each of the task's goal markers (the itch); a new scene's move or replace them."""
+        for label in set(self.goals) - set(goals):
+            self.goals.pop(label).remove()
+        for label, pos in goals.items():
+            position = tuple(float(x) for x in pos)
+            if label in self.goals:
+                self.goals[label].position = position
+                continue
+            s = self.server.scene
+            self.goals[label] = s.add_icosphere(f"/goals/{label}", radius=0.02, color=GOAL_RGB, position=position)
+            s.add_label(f"/goals/{label}/label", label, position=(0.0, 0.0, 0.04))
 
     def _ui_run(self) -> None:
         period = 1.0 / self.rate_hz
