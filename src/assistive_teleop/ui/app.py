@@ -293,7 +293,7 @@ class TeleopApp:
         for label in set(self.goals) - set(goals):
             self.goals.pop(label).remove()
         for label, pos in goals.items():
-            position = tuple(float(x) for x in pos)
+            position = (float(pos[0]), float(pos[1]), float(pos[2]))
             if label in self.goals:
                 self.goals[label].position = position
                 continue
