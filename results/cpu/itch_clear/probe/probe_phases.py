@@ -1,4 +1,5 @@
-"""usage: probe_phases.py SEED: each phase change of the person's expert, with the hand, command and tool."""
+"""usage: probe_phases.py SEED [--joints]: each phase change of the person's expert, with the hand, command and tool,
+and the arm's smallest joint margin to a limit (rad); with --joints every joint's."""
 
 import sys
 import numpy as np
@@ -7,6 +8,7 @@ from assistive_teleop.forecast.rollout import ForecastController
 from assistive_teleop.teleop.operator import run_assisted
 
 seed = int(sys.argv[1])
+joints = "--joints" in sys.argv[2:]
 task, fc = _task("itch_scratch"), _forecaster("/work/main/checkpoints/cpu/itch_scratch")
 op = eval_operator(task, "itch_scratch", seed)
 st = {"phase": None, "n": 0}
@@ -29,8 +31,8 @@ def on_step(state, action, mode):
             np.round(task.tool_pose()[:3], 3),
             "grip",
             round(float(task.gripper_state()), 2),
-            "margin",
-            round(float(np.min(task.arm_joint_margins())), 3),
+            "margins" if joints else "margin",
+            np.round(task.arm_joint_margins(), 2) if joints else round(float(np.min(task.arm_joint_margins())), 3),
             "retried",
             getattr(ex, "retried", None),
         )
