@@ -295,7 +295,8 @@ class TeleopApp:
         for label, pos in goals.items():
             position = (float(pos[0]), float(pos[1]), float(pos[2]))
             if label in self.goals:
-                self.goals[label].position = position
+                if not np.allclose(self.goals[label].position, position):  # a new scene's; unchanged, not resent
+                    self.goals[label].position = position
                 continue
             s = self.server.scene
             self.goals[label] = s.add_icosphere(f"/goals/{label}", radius=0.02, color=GOAL_RGB, position=position)
